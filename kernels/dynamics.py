@@ -109,27 +109,26 @@ class ChaffFields:
         return (1.0 - f) * self.damp[i] + f * self.damp[i + 1]
 
     @ti.func
-    def aero(self, p, i, v, R):
-        """Ground-frame force and lift moment about the centre; eqs. (1), (6), (9), (12)."""
+    def aero(self, p, i, nv, q_s, mach, R):
+        """Ground-frame force and lift moment about the centre; eqs. (1), (6), (9), (12).
+
+        nv: unit relative air velocity (zero when the chaff is at rest in the air),
+        q_s: dynamic pressure times plate area."""
         nl, nd, nh = R[:, 0], R[:, 1], R[:, 2]
-        vr = v - p.wind
-        speed = vr.norm()
         force = vec3(0.0)
         moment = vec3(0.0)
-        if speed > TINY:
-            nv = vr / speed
+        if q_s > 0.0:
             s = nd.dot(nv)
             alpha = ti.asin(ti.min(ti.abs(s), 1.0))  # NOTES: alpha = arcsin|nd . nv|
             pl, ph = nl.dot(nv), nh.dot(nv)
             slip = ti.atan2(ti.abs(ph), ti.abs(pl))  # NOTES: azimuth from x_b
-            mach = speed / p.sound
             c = self.lookup(p, mach, ti.math.degrees(alpha), ti.math.degrees(slip))
-            q_s = 0.5 * p.rho * speed * speed * p.side_a * p.side_b
             force = -q_s * c[0] * self.ax[i] * nv
             perp = nd - s * nv  # normal's part perpendicular to nv, |perp| = cos(alpha)
+            pn = perp.norm()
             ip = ti.sqrt(pl * pl + ph * ph)  # in-plane part of nv, = cos(alpha)
-            if perp.norm() > TINY and ti.abs(s) > TINY:
-                lift = -q_s * c[1] * self.ay[i] * ti.math.sign(s) * perp / perp.norm()
+            if pn > TINY and ti.abs(s) > TINY:
+                lift = -q_s * c[1] * self.ay[i] * ti.math.sign(s) / pn * perp
                 force += lift
                 if ip > TINY:
                     u = (pl * nl + ph * nh) / ip  # chord direction, toward the leading edge
@@ -146,13 +145,22 @@ class ChaffFields:
         inertia = p.inertia
         h = p.dt / p.nsub
         f_sum = vec3(0.0)
+        # The velocity is frozen over the sub-steps: so are nv, Mach and q S.
+        vr = v - p.wind
+        speed = vr.norm()
+        nv = vec3(0.0)
+        q_s = 0.0
+        if speed > TINY:
+            nv = vr / speed
+            q_s = 0.5 * p.rho * speed * speed * p.side_a * p.side_b
+        mach = speed / p.sound
         cbd = 0.0
         if ti.static(aero_on and damping_on):
-            cbd = self.lookup(p, (v - p.wind).norm() / p.sound, 90.0, 90.0)[0]
+            cbd = self.lookup(p, mach, 90.0, 90.0)[0]
         for _ in range(p.nsub):
             if ti.static(aero_on):
                 R = quat_to_mat(q)
-                f, m_g = self.aero(p, i, v, R)
+                f, m_g = self.aero(p, i, nv, q_s, mach, R)
                 f_sum += f
                 m_b = R.transpose() @ m_g
                 i_eff = inertia

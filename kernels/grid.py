@@ -25,8 +25,16 @@ def split_bits(table_size: int) -> tuple[int, int, int]:
 
 @ti.data_oriented
 class HashGrid:
-    def __init__(self, n: int, table_size: int, dtype=float):
+    """``serial``: run the build's loops serially; default on the CPU backends, where
+    each parallel loop costs about 0.1 ms of thread-pool dispatch and the atomics
+    contend, so the serial build was faster at every N up to 1e6 on 2 cores
+    (docs/performance.md). The layout is the same either way."""
+
+    def __init__(self, n: int, table_size: int, dtype=float, serial: bool | None = None):
         self.n = n
+        if serial is None:
+            serial = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+        self.serial = serial
         self.table_size = table_size
         self.bits = split_bits(table_size)
         self.cell = ti.Vector.field(3, ti.i32, shape=n)  # cell of each point, by id
@@ -66,9 +74,11 @@ class HashGrid:
     @ti.kernel
     def _build(self, pos: ti.template(), inv_cell: float):
         # Top-level loops run one after another: count, prefix sum, scatter, sort.
-        for b in self.count:
+        ti.loop_config(serialize=ti.static(self.serial))
+        for b in range(self.table_size):
             self.count[b] = 0
-        for i in pos:
+        ti.loop_config(serialize=ti.static(self.serial))
+        for i in range(self.n):
             c = self.cell_of(pos[i], inv_cell)
             b = self.hash(c)
             self.cell[i] = c
@@ -77,13 +87,16 @@ class HashGrid:
         ti.loop_config(serialize=True)
         for b in range(self.table_size):
             self.start[b + 1] = self.start[b] + self.count[b]
-        for b in self.count:
+        ti.loop_config(serialize=ti.static(self.serial))
+        for b in range(self.table_size):
             self.count[b] = 0
-        for i in self.bucket:
+        ti.loop_config(serialize=ti.static(self.serial))
+        for i in range(self.n):
             b = self.bucket[i]
             slot = ti.atomic_add(self.count[b], 1)
             self.entries[self.start[b] + slot] = i
-        for b in self.count:
+        ti.loop_config(serialize=ti.static(self.serial))
+        for b in range(self.table_size):
             lo, hi = self.start[b], self.start[b + 1]
             for e in range(lo + 1, hi):  # insertion sort by id: buckets are short
                 key = self.entries[e]

@@ -64,7 +64,9 @@ class Bench:
         self.lists = ti.field(ti.i32, shape=(N, MAXN))
         self.nlist = ti.field(ti.i32, shape=N)
         self.bucket = ti.field(ti.i32, shape=N)
-        self.grids = {t: HashGrid(N, t) for t in (SMALL_TABLE, LARGE_TABLE)}
+        # Both build paths: serial (the CPU default) and parallel (the GPU default).
+        self.grids = {SMALL_TABLE: HashGrid(N, SMALL_TABLE, serial=True),
+                      LARGE_TABLE: HashGrid(N, LARGE_TABLE, serial=False)}
 
     def query(self, pts, cell, radius, table):
         """Build the grid of ``table`` buckets on pts; (count, idsum, list sets)."""
