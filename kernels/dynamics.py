@@ -53,10 +53,18 @@ def rotate_about(q, w, h):
     out = q
     if wn * h > TINY:
         half = 0.5 * wn * h
-        dq = vec4(0.0, 0.0, 0.0, ti.cos(half))
-        dq[0:3] = w / wn * ti.sin(half)
+        sn, cs = 0.0, 0.0
+        if half < 0.05:
+            # Taylor series: the first omitted terms are below 1e-18 (round-off).
+            x2 = half * half
+            sn = half * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))))
+            cs = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))))
+        else:
+            sn, cs = ti.sin(half), ti.cos(half)
+        dq = vec4(0.0, 0.0, 0.0, cs)
+        dq[0:3] = w * (sn / wn)
         out = quat_mul(q, dq)
-    return out / out.norm()
+    return out * (1.0 / out.norm())
 
 
 @ti.data_oriented
@@ -139,12 +147,66 @@ class ChaffFields:
         return force, moment
 
     @ti.func
+    def body_moment(self, p, i, nv, q_s, mach, q, aero_on: ti.template()):
+        """Aerodynamic force (ground frame) and moment (body frame) at attitude q."""
+        f = vec3(0.0)
+        m_b = vec3(0.0)
+        if ti.static(aero_on):
+            R = quat_to_mat(q)
+            f, m_g = self.aero(p, i, nv, q_s, mach, R)
+            m_b = R.transpose() @ m_g
+        return f, m_b
+
+    @ti.func
+    def rates(self, p, w, m_b, cbd, damping_on: ti.template(), euler: ti.template()):
+        """Terms of dw/dt at w for a fixed attitude: the inertia (principal moments, or
+        the scalar J about the rotation axis of eqs. 16-18), the gyroscopic term of
+        Euler's equations, and the strip-damping rates k_x, k_z of eq. (19) over the
+        real rectangle (dw_x/dt = -k_x w_x, quadratic in |w|)."""
+        i_eff = p.inertia
+        gyro = vec3(0.0)
+        if ti.static(euler):
+            gyro = w.cross(p.inertia * w) / p.inertia
+        else:
+            d = vec3(0.0, 1.0, 0.0)
+            if w.norm() > TINY:
+                d = w / w.norm()
+            elif m_b.norm() > TINY:
+                d = m_b / m_b.norm()
+            i_eff = vec3(p.inertia.dot(d * d))
+        kd = vec2(0.0)
+        if ti.static(damping_on):
+            e = self.damping_coeffs(w[0], w[2])
+            c = p.damping_scale * cbd * p.rho * ti.sqrt(w[0] * w[0] + w[2] * w[2])
+            kd = vec2(c * e[0] / i_eff[0], c * e[1] / i_eff[2])
+        return m_b / i_eff - gyro, kd
+
+    @ti.func
+    def kick(self, p, w, m_b, hh, cbd, damping_on: ti.template(), euler: ti.template()):
+        """Angular velocity over hh at a fixed attitude, second order: the rates are
+        taken at the midpoint w(hh/2) of a first predictor. The moment is explicit,
+        the damping semi-implicit, w / (1 + k hh), which is exact for 1-D quadratic
+        drag and cannot flip the sign of w (NOTES, Rotation)."""
+        acc, kd = self.rates(p, w, m_b, cbd, damping_on, euler)
+        w_mid = w + 0.5 * hh * acc
+        w_mid[0] /= 1.0 + 0.5 * hh * kd[0]
+        w_mid[2] /= 1.0 + 0.5 * hh * kd[1]
+        acc, kd = self.rates(p, w_mid, m_b, cbd, damping_on, euler)
+        out = w + hh * acc
+        out[0] /= 1.0 + hh * kd[0]
+        out[2] /= 1.0 + hh * kd[1]
+        return out
+
+    @ti.func
     def advance_one(self, p, i, x, v, q, w, aero_on: ti.template(), damping_on: ti.template(),
                     euler: ti.template()):
-        """One step of chaff i from state (x, v, q, w); returns the new state."""
-        inertia = p.inertia
+        """One step of chaff i from state (x, v, q, w); returns the new state.
+
+        Rotation sub-steps of h = dt / nsub, Strang-split (second order): half kick,
+        exact rotation of the triad about omega, half kick; the moment at the end of a
+        sub-step starts the next. The force is averaged over the sub-step ends
+        (trapezoid rule)."""
         h = p.dt / p.nsub
-        f_sum = vec3(0.0)
         # The velocity is frozen over the sub-steps: so are nv, Mach and q S.
         vr = v - p.wind
         speed = vr.norm()
@@ -157,34 +219,14 @@ class ChaffFields:
         cbd = 0.0
         if ti.static(aero_on and damping_on):
             cbd = self.lookup(p, mach, 90.0, 90.0)[0]
-        for _ in range(p.nsub):
-            if ti.static(aero_on):
-                R = quat_to_mat(q)
-                f, m_g = self.aero(p, i, nv, q_s, mach, R)
-                f_sum += f
-                m_b = R.transpose() @ m_g
-                i_eff = inertia
-                if ti.static(euler):
-                    w = w + h * (m_b - w.cross(inertia * w)) / inertia
-                else:
-                    # Scalar J about the rotation axis, eqs. (16)-(18).
-                    d = vec3(0.0, 1.0, 0.0)
-                    if w.norm() > TINY:
-                        d = w / w.norm()
-                    elif m_b.norm() > TINY:
-                        d = m_b / m_b.norm()
-                    i_eff = vec3(inertia.dot(d * d))
-                    w = w + h * m_b / i_eff
-                if ti.static(damping_on):
-                    # Strip model, eq. (19) over the real rectangle; the quadratic
-                    # drag is integrated as w / (1 + k|w| h) (NOTES, Rotation).
-                    e = self.damping_coeffs(w[0], w[2])
-                    k = h * p.damping_scale * cbd * p.rho * ti.sqrt(w[0] * w[0] + w[2] * w[2])
-                    w[0] = w[0] / (1.0 + k * e[0] / i_eff[0])
-                    w[2] = w[2] / (1.0 + k * e[1] / i_eff[2])
-            elif ti.static(euler):
-                w = w - h * w.cross(inertia * w) / inertia
+        f, m_b = self.body_moment(p, i, nv, q_s, mach, q, aero_on)
+        f_sum = 0.5 * f
+        for k in range(p.nsub):
+            w = self.kick(p, w, m_b, 0.5 * h, cbd, damping_on, euler)
             q = rotate_about(q, w, h)
+            f, m_b = self.body_moment(p, i, nv, q_s, mach, q, aero_on)
+            f_sum += (0.5 if k == p.nsub - 1 else 1.0) * f
+            w = self.kick(p, w, m_b, 0.5 * h, cbd, damping_on, euler)
         a = f_sum / (p.nsub * p.mass) + p.gravity
         v_new = v + p.dt * a
         x_new = x + 0.5 * p.dt * (v + v_new)

@@ -135,7 +135,7 @@ class Interference(_Strict):
 
 class Rotation(_Strict):
     model: Literal["scalar_j", "euler"] = "scalar_j"
-    substeps: Annotated[int, Field(ge=1, le=1000, strict=True)] = 4
+    substeps: Annotated[int, Field(ge=1, le=1000, strict=True)] = 1
 
 
 class Ground(_Strict):

@@ -28,7 +28,7 @@ class ReferenceStep:
     def __init__(self, sc: Scenario):
         self.sc = sc
         self.table: UniformTable = load_table(sc.aero.table).device_table()
-        self.rates = rate_table(sc.chaff.side_a_m, sc.chaff.side_b_m)
+        self.rates_table = rate_table(sc.chaff.side_a_m, sc.chaff.side_b_m)
         atm = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k)
         self.rho, self.sound = atm.density_kg_m3, atm.sound_speed_m_s
         self.mass = sc.chaff.mass_kg
@@ -90,49 +90,67 @@ class ReferenceStep:
         moment = np.cross(arm[:, None] * chord_dir, lift)
         return drag + lift, moment, cbd
 
+    def load(self, v, q, ax):
+        """Force (ground), moment (body) and broadside cx' at attitudes q."""
+        if not self.sc.aero.enabled:
+            return np.zeros_like(v), np.zeros_like(v), np.zeros(len(v))
+        R = Rotation.from_quat(q).as_matrix()
+        f, m_g, cbd = self.aero(v, R, ax)
+        return f, np.einsum("nji,nj->ni", R, m_g), cbd
+
+    def rates(self, w, m_b, cbd):
+        """dw/dt from the moment (and the gyroscopic term) and the damping rates k_x,
+        k_z at w: the kernel's ``rates``."""
+        sc, I = self.sc, self.inertia
+        if sc.rotation.model == "euler":
+            i_eff, gyro = np.broadcast_to(I, w.shape), np.cross(w, I * w) / I
+        else:  # scalar J about the rotation axis, eqs. (16)-(18)
+            wn, mn = np.linalg.norm(w, axis=1), np.linalg.norm(m_b, axis=1)
+            d = np.where((wn > _TINY)[:, None], w / np.maximum(wn, _TINY)[:, None],
+                         np.where((mn > _TINY)[:, None], m_b / np.maximum(mn, _TINY)[:, None],
+                                  [0.0, 1.0, 0.0]))
+            i_eff, gyro = np.repeat(((d * d) @ I)[:, None], 3, axis=1), 0.0
+        kd = np.zeros((len(w), 2))
+        if sc.aero.enabled and sc.aero.damping == "strip":
+            u = rate_parameter(w[:, 0], w[:, 2])
+            grid = np.linspace(0.0, 1.0, len(self.rates_table))
+            c = sc.aero.damping_scale * cbd * self.rho * np.hypot(w[:, 0], w[:, 2])
+            kd[:, 0] = c * np.interp(u, grid, self.rates_table[:, 0]) / i_eff[:, 0]
+            kd[:, 1] = c * np.interp(u, grid, self.rates_table[:, 1]) / i_eff[:, 2]
+        return m_b / i_eff - gyro, kd
+
+    def kick(self, w, m_b, hh, cbd):
+        """Angular velocity over hh at a fixed attitude, rates at the midpoint (the
+        kernel's ``kick``)."""
+        def update(frac, acc, kd):
+            out = w + frac * hh * acc
+            out[:, 0] /= 1.0 + frac * hh * kd[:, 0]
+            out[:, 2] /= 1.0 + frac * hh * kd[:, 1]
+            return out
+
+        w_mid = update(0.5, *self.rates(w, m_b, cbd))
+        return update(1.0, *self.rates(w_mid, m_b, cbd))
+
     def step(self, st: CloudState) -> CloudState:
+        """One step, Strang-split rotation sub-steps as the kernel's ``advance_one``."""
         sc = self.sc
         dt, nsub = sc.time.dt_s, sc.rotation.substeps
         h = dt / nsub
-        I = self.inertia
-        euler = sc.rotation.model == "euler"
-        damping = sc.aero.enabled and sc.aero.damping == "strip"
         live = st.grounded == 0
         v, q, w = st.vel.copy(), st.quat.copy(), st.omega.copy()
-        f_sum = np.zeros_like(v)
         ax = self.interference(st)
-        for _ in range(nsub):
-            if sc.aero.enabled:
-                R = Rotation.from_quat(q).as_matrix()
-                f, m_g, cbd = self.aero(v, R, ax)
-                f_sum += f
-                m_b = np.einsum("nji,nj->ni", R, m_g)
-                if euler:
-                    i_eff = np.broadcast_to(I, w.shape)
-                    w = w + h * (m_b - np.cross(w, I * w)) / I
-                else:  # scalar J about the rotation axis, eqs. (16)-(18)
-                    wn, mn = np.linalg.norm(w, axis=1), np.linalg.norm(m_b, axis=1)
-                    d = np.where((wn > _TINY)[:, None], w / np.maximum(wn, _TINY)[:, None],
-                                 np.where((mn > _TINY)[:, None], m_b / np.maximum(mn, _TINY)[:, None],
-                                          [0.0, 1.0, 0.0]))
-                    j = (d * d) @ I
-                    i_eff = np.repeat(j[:, None], 3, axis=1)
-                    w = w + h * m_b / j[:, None]
-                if damping:
-                    u = rate_parameter(w[:, 0], w[:, 2])
-                    grid = np.linspace(0.0, 1.0, len(self.rates))
-                    ex = np.interp(u, grid, self.rates[:, 0])
-                    ez = np.interp(u, grid, self.rates[:, 1])
-                    k = h * sc.aero.damping_scale * cbd * self.rho * np.hypot(w[:, 0], w[:, 2])
-                    w[:, 0] /= 1.0 + k * ex / i_eff[:, 0]
-                    w[:, 2] /= 1.0 + k * ez / i_eff[:, 2]
-            elif euler:
-                w = w - h * np.cross(w, I * w) / I
+        f, m_b, cbd = self.load(v, q, ax)
+        f_sum = 0.5 * f
+        for k in range(nsub):
+            w = self.kick(w, m_b, 0.5 * h, cbd)
             wn = np.linalg.norm(w, axis=1)
             turn = Rotation.from_rotvec(w * h)
             q_new = (Rotation.from_quat(q) * turn).as_quat(canonical=False)
             q = np.where((wn * h > _TINY)[:, None], q_new, q)
             q /= np.linalg.norm(q, axis=1, keepdims=True)
+            f, m_b, _ = self.load(v, q, ax)
+            f_sum += (0.5 if k == nsub - 1 else 1.0) * f
+            w = self.kick(w, m_b, 0.5 * h, cbd)
         acc = f_sum / (nsub * self.mass) + np.array([0.0, -G0, 0.0])
         v_new = v + dt * acc
         x_new = st.pos + 0.5 * dt * (v + v_new)

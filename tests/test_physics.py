@@ -260,20 +260,12 @@ def sled_run(cp, dt, interference=False):
 
 DT_CASES = [(cp, t, col) for cp in ("physical", "reversed") for t in (0.2, 0.5)
             for col in ("x_len", "y_len", "z_len")]
-# Measured with the shipped sled calibration (2700 kg/m^3, damping_scale 1000):
-# cp_arm=physical x_len moves 2.8 % (0.2 s) and 4.0 % (0.5 s) when dt halves, then
-# 1.9 % and 3.1 % on the next halving (first order, large constant).
-UNDER_RESOLVED = pytest.mark.xfail(
-    strict=True, reason="default dt 5e-5 s is not converged to 2 % for cp_arm=physical: "
-    "x_len moves 2.8 % at 0.2 s and 4.0 % at 0.5 s when dt halves")
 
 
-@pytest.mark.parametrize("cp,t,col", [
-    pytest.param(*c, marks=UNDER_RESOLVED) if c[0] == "physical" and c[2] == "x_len" else c
-    for c in DT_CASES])
+@pytest.mark.parametrize("cp,t,col", DT_CASES)
 def test_extents_converge_in_dt(cp, t, col):
     """Sled case as shipped, 200 chaffs: extents at 0.2 and 0.5 s change by < 2 % when
-    dt halves (measured for cp_arm=reversed: at most 1.75 %, z_len at 0.2 s)."""
+    dt halves (measured: at most 0.63 % with cp_arm=physical, 0.29 % reversed)."""
     a, b = sled_run(cp, 5e-5).at(t), sled_run(cp, 2.5e-5).at(t)
     assert a[col] > 0.5
     assert abs(b[col] / a[col] - 1.0) < 0.02
@@ -295,11 +287,11 @@ def test_trajectories_converge_first_order(cp):
 @pytest.mark.slow
 @pytest.mark.parametrize("cp", [
     pytest.param("physical", marks=pytest.mark.xfail(
-        strict=True, reason="with interference on, x_len at 0.2 s changes by 8.1 % (4.52 -> "
-        "4.89 m) when dt halves from 5e-5 to 2.5e-5 s")),
+        strict=True, reason="with interference on, z_len at 0.2 s changes by 3.3 % when dt "
+        "halves from 5e-5 to 2.5e-5 s")),
     pytest.param("reversed", marks=pytest.mark.xfail(
-        strict=True, reason="with interference on, x_len at 0.2 s changes by 2.1 % (30.29 -> "
-        "29.65 m) when dt halves from 5e-5 to 2.5e-5 s"))])
+        strict=True, reason="with interference on, z_len at 0.5 s changes by 4.2 % when dt "
+        "halves from 5e-5 to 2.5e-5 s"))])
 def test_extents_converge_in_dt_with_interference(cp):
     """As test_extents_converge_in_dt, with the wake interference of sec. 3.2."""
     for t in (0.2, 0.5):

@@ -43,7 +43,7 @@ interference:  # sec. 3.2, the rules of docs/model.md (calibration: docs/validat
   every_steps: 8  # factors refreshed every 0.4 ms: extents within 3 % of every step
 rotation:
   model: scalar_j
-  substeps: 4
+  substeps: 1
 ground:
   enabled: true
   height_m: 0.0
