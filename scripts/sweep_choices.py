@@ -130,7 +130,11 @@ def sweep(scenarios, variants, count, duration, seeds, ground, threads, measure,
             paper = paper_rows(scen)
             for label, ov in variants:
                 for seed in seeds:
-                    rows, wall = run_variant(scen, ov, count, duration, seed, ground, threads)
+                    try:
+                        rows, wall = run_variant(scen, ov, count, duration, seed, ground, threads)
+                    except FloatingPointError as exc:  # a variant that diverges: say so, go on
+                        print(f"# {scen} | {label} | seed {seed}: {exc}", flush=True)
+                        continue
                     for r in rows:
                         ref = paper.get(round(r["t"], 3), {})
                         rec = {"scenario": scen, "variant": label, "overrides": " ".join(ov),

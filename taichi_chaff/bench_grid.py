@@ -3,6 +3,7 @@ force and, when ``warp-lang`` is installed, against ``warp.HashGrid`` on the sam
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -31,24 +32,30 @@ def _best_of(fn, repeats: int = 5) -> float:
 
 
 def time_taichi(pts: np.ndarray, brute: bool) -> dict:
+    """Grid build plus neighbour pass with f64 positions (the simulation's precision)
+    and f32 ones (warp's); the brute force in f64."""
     from .interference import next_pow2
     from .kernels.grid import HashGrid
 
     ti = runtime.ti
     n = len(pts)
-    pos = ti.Vector.field(3, ti.f64, shape=n)
-    pos.from_numpy(pts)
     cnt, ids = ti.field(ti.i32, shape=n), ti.field(ti.i64, shape=n)
-    grid = HashGrid(n, next_pow2(2 * n))
+    out, fields = {}, {}
+    for key, dtype in (("grid_f32_s", ti.f32), ("grid_s", ti.f64)):
+        pos = fields[key] = ti.Vector.field(3, dtype, shape=n)
+        pos.from_numpy(pts.astype(np.float64 if dtype == ti.f64 else np.float32))
+        grid = HashGrid(n, next_pow2(2 * n), dtype)
 
-    def grid_pass():
-        grid.build(pos, CUTOFF)
-        grid.count_neighbours(1.0 / CUTOFF, CUTOFF, cnt, ids)
-        ti.sync()
+        def grid_pass():
+            grid.build(pos, CUTOFF)
+            grid.count_neighbours(1.0 / CUTOFF, CUTOFF, cnt, ids)
+            ti.sync()
 
-    out = {"grid_s": _best_of(grid_pass)}
+        out[key] = _best_of(grid_pass)
     out["mean_neighbours"] = float(cnt.to_numpy().mean())
     if brute:
+        pos = fields["grid_s"]
+
         @ti.kernel
         def brute_pass():
             for i in pos:
@@ -110,6 +117,15 @@ def bench_grid(sizes=(10_000, 100_000, 1_000_000), brute_max: int = 10_000) -> l
         warp_s = time_warp(pts)
         if warp_s is not None:
             row["warp_s"] = warp_s
-            row["ratio_to_warp"] = row["grid_s"] / warp_s
+            row["ratio_to_warp"] = row["grid_f32_s"] / warp_s  # both f32
+            row["ratio_to_warp_f64"] = row["grid_s"] / warp_s
         rows.append(row)
+    return rows
+
+
+def print_grid_bench(sizes, arch: str = "cpu", threads: int | None = None) -> list[dict]:
+    """``taichi-chaff bench --grid``: the neighbour-search rows alone, as JSON."""
+    got = runtime.init(arch, "f64", threads)
+    rows = bench_grid(sizes)
+    print(json.dumps({"arch": got, "cutoff_m": CUTOFF, "grid": rows}, indent=2))
     return rows

@@ -53,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="chaff counts (default 1e3,1e4,1e5,1e6; with --render 1e3,1e5,1e6)")
     b.add_argument("--render", action="store_true",
                    help="time the thermal-imager renderer (640 x 512 frames) instead")
+    b.add_argument("--grid", action="store_true",
+                   help="time only the neighbour search (grid against brute force and warp)")
     b.add_argument("--steps", type=int, default=20)
     b.add_argument("--numpy-max", type=float, default=1e5,
                    help="largest N timed with the NumPy reference")
@@ -134,6 +136,12 @@ def _cmd_bench(args) -> int:
         from .bench_render import bench_render
 
         bench_render(sizes, arch=args.arch, threads=args.threads)
+        return 0
+    if args.grid:
+        from .bench_grid import print_grid_bench
+
+        print_grid_bench(sizes if args.sizes else (10_000, 100_000, 1_000_000), args.arch,
+                         args.threads)
         return 0
     from .bench import bench
 
