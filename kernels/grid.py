@@ -42,7 +42,9 @@ class HashGrid:
         self.count = ti.field(ti.i32, shape=table_size)
         self.start = ti.field(ti.i32, shape=table_size + 1)
         self.entries = ti.field(ti.i32, shape=n)  # point ids, by bucket then id
-        self.sorted_pos = ti.Vector.field(3, dtype, shape=n)  # in entry order
+        # In entry order; SoA, so that the distance tests of a span read three
+        # contiguous arrays (faster than AoS at every N on the CPU).
+        self.sorted_pos = ti.Vector.field(3, dtype, shape=n, layout=ti.Layout.SOA)
 
     @ti.func
     def hash(self, c):
@@ -128,10 +130,10 @@ class HashGrid:
                 ns = self.row_spans(c)
                 for sp in range(ns):
                     lo, hi = self.span(c, sp, ns)
-                    for f in range(lo, hi):
-                        if f != e and (self.sorted_pos[f] - x).norm_sqr() < r2:
-                            cnt += 1
-                            ids += self.entries[f]
+                    for f in range(lo, hi):  # branch-free: the test is unpredictable
+                        hit = ((self.sorted_pos[f] - x).norm_sqr() < r2) & (f != e)
+                        cnt += ti.select(hit, 1, 0)
+                        ids += ti.select(hit, self.entries[f], 0)
             i = self.entries[e]
             out_count[i] = cnt
             out_idsum[i] = ids

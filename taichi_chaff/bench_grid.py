@@ -21,10 +21,13 @@ def random_points(n: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(0.0, side, (n, 3))
 
 
-def _best_of(fn, repeats: int = 5) -> float:
-    fn()  # warm-up (compilation)
+def _best_of(fn, repeats: int = 5, budget_s: float = 0.5) -> float:
+    """Fastest of at least ``repeats`` calls after a warm-up (compilation), more for
+    short calls (up to ``budget_s`` in all): a 2 ms call needs many tries to show
+    its speed on a shared machine."""
+    fn()
     times = []
-    for _ in range(repeats):
+    while len(times) < repeats or (sum(times) < budget_s and len(times) < 200):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
@@ -69,7 +72,7 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
             brute_pass()
             ti.sync()
 
-        out["brute_s"] = _best_of(run_brute, repeats=1)
+        out["brute_s"] = _best_of(run_brute, repeats=3)
     return out
 
 
