@@ -167,13 +167,14 @@ class ChaffFields:
         gyro = vec3(0.0)
         if ti.static(euler):
             gyro = w.cross(p.inertia * w) / p.inertia
-        else:
-            d = vec3(0.0, 1.0, 0.0)
-            if w.norm() > TINY:
-                d = w / w.norm()
-            elif m_b.norm() > TINY:
-                d = m_b / m_b.norm()
-            i_eff = vec3(p.inertia.dot(d * d))
+        else:  # J = I . d^2 with d the unit axis: w, else the moment, else y_b
+            j = p.inertia[1]
+            w2, m2 = w.norm_sqr(), m_b.norm_sqr()
+            if w2 > TINY * TINY:
+                j = p.inertia.dot(w * w) / w2
+            elif m2 > TINY * TINY:
+                j = p.inertia.dot(m_b * m_b) / m2
+            i_eff = vec3(j)
         kd = vec2(0.0)
         if ti.static(damping_on):
             e = self.damping_coeffs(w[0], w[2])

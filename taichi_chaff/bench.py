@@ -13,10 +13,14 @@ from .reference import ReferenceStep
 from .solver import Simulation
 
 
-def _rate(fn, n: int, steps: int) -> float:
-    t0 = time.perf_counter()
-    fn(steps)
-    return n * steps / (time.perf_counter() - t0)
+def _rate(fn, n: int, steps: int, repeats: int = 3) -> float:
+    """Chaff-steps per second, best of ``repeats`` runs of ``steps`` steps."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn(steps)
+        best = min(best, time.perf_counter() - t0)
+    return n * steps / best
 
 
 def bench(sizes: list[int], steps: int = 20, numpy_max: int = 100_000, arch: str = "cpu",
