@@ -55,7 +55,8 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
             ti.sync()
 
         out[key] = _best_of(grid_pass)
-    out["mean_neighbours"] = float(cnt.to_numpy().mean())
+    grid_counts = cnt.to_numpy()  # of the f64 pass, the last one
+    out["mean_neighbours"] = float(grid_counts.mean())
     if brute:
         pos = fields["grid_s"]
 
@@ -73,6 +74,7 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
             ti.sync()
 
         out["brute_s"] = _best_of(run_brute, repeats=3)
+        out["counts_match_brute"] = bool(np.array_equal(cnt.to_numpy(), grid_counts))
     return out
 
 

@@ -217,3 +217,14 @@ def test_table_size_must_be_a_power_of_two_of_at_least_64():
     for bad in (1, 7, 32, 96):
         with pytest.raises(ValueError):
             HashGrid(8, bad)
+
+
+def test_bench_points_hold_about_20_neighbours_and_match_brute_force(bench):
+    """The benchmark's box gives the ~20 neighbours within the cutoff that the issue
+    specifies (20 in the bulk, fewer near the faces: 18.3 at N = 1e4), and its grid pass
+    counts exactly what its brute-force pass counts."""
+    from taichi_chaff.bench_grid import random_points, time_taichi
+
+    row = time_taichi(random_points(4000), brute=True)
+    assert row["counts_match_brute"]
+    assert 15.0 < row["mean_neighbours"] < 20.0
