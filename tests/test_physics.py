@@ -248,10 +248,10 @@ def test_mirror_symmetry_with_interference():
 _RUNS: dict = {}
 
 
-def sled_run(cp, dt, interference=False):
-    key = (cp, dt, interference)
+def sled_run(cp, dt, interference=False, every_steps=8):
+    key = (cp, dt, interference, every_steps)
     if key not in _RUNS:
-        ov = [] if interference else list(ISOLATED)
+        ov = [f"interference.every_steps={every_steps}"] if interference else list(ISOLATED)
         _RUNS[key] = run(None, overrides=[*ov, "chaff.count=200", f"aero.cp_arm={cp}",
                                           f"time.dt_s={dt}", "time.duration_s=0.5",
                                           "time.output_interval_s=0.1"], plots=False)
@@ -289,16 +289,18 @@ def test_trajectories_converge_first_order(cp):
 @pytest.mark.slow
 @pytest.mark.parametrize("cp", [
     pytest.param("physical", marks=pytest.mark.xfail(
-        strict=True, reason="with interference on, z_len at 0.2 s changes by 3.3 % when dt "
-        "halves from 5e-5 to 2.5e-5 s")),
-    pytest.param("reversed", marks=pytest.mark.xfail(
-        strict=True, reason="with interference on, z_len at 0.5 s changes by 4.2 % when dt "
-        "halves from 5e-5 to 2.5e-5 s"))])
+        strict=True, reason="with interference on, the X extents at 0.2 s change by 3.8 % "
+        "when dt halves (every span within 2 % for cp_arm=reversed)")),
+    "reversed"])
 def test_extents_converge_in_dt_with_interference(cp):
-    """As test_extents_converge_in_dt, with the wake interference of sec. 3.2."""
+    """As test_extents_converge_in_dt, with the wake interference of sec. 3.2 refreshed
+    every 0.4 ms as shipped (every 8 steps of 5e-5 s, 16 of 2.5e-5 s): both extents
+    within 2 % (measured at most 0.9 % with cp_arm=reversed). A refresh interval fixed
+    in steps would halve with dt and move single outlying chaffs: z max-min by 4.2 %."""
     for t in (0.2, 0.5):
-        a, b = sled_run(cp, 5e-5, True).at(t), sled_run(cp, 2.5e-5, True).at(t)
-        for col in ("x_len", "y_len", "z_len"):
+        a = sled_run(cp, 5e-5, True, every_steps=8).at(t)
+        b = sled_run(cp, 2.5e-5, True, every_steps=16).at(t)
+        for col in ("x_len", "y_len", "z_len", "x_p98", "y_p98", "z_p98"):
             assert abs(b[col] / a[col] - 1.0) < 0.02, (t, col)
 
 
