@@ -1,11 +1,12 @@
 """Device side of the chaff motion model: fields (SoA) and the step kernel.
 
 One step of length dt, per chaff (docs/model.md, "Time stepping"):
-  rotation sub-steps (velocity frozen): aerodynamic force and lift moment at the
-  current attitude, angular-velocity update with semi-implicit damping, exact
-  rotation of the triad about omega (unit quaternion);
-  translation: m dv/dt = -X nv + Y ny + m g with the sub-step mean force,
-  trapezoidal position update (exact for constant acceleration); ground plane.
+  rotation sub-steps (velocity frozen), Strang-split: half kick of omega at a fixed
+  attitude (midpoint rates, semi-implicit damping), exact rotation of the triad about
+  omega (unit quaternion), force and moment at the new attitude, half kick;
+  translation: m dv/dt = -X nv + Y ny + m g with the trapezoid mean of the force over
+  the sub-step ends, trapezoidal position update (exact for constant acceleration);
+  ground plane.
 """
 
 import taichi as ti
