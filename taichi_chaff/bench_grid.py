@@ -3,8 +3,10 @@ force and, when ``warp-lang`` is installed, against ``warp.HashGrid`` on the sam
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import sys
 import time
 
 import numpy as np
@@ -79,6 +81,13 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
 
 
 def time_warp(pts: np.ndarray) -> float | None:
+    """warp's build plus pass, or None without warp. Warp prints its banner and
+    module loads on stdout, which carries the bench's JSON: they go to stderr."""
+    with contextlib.redirect_stdout(sys.stderr):
+        return _time_warp(pts)
+
+
+def _time_warp(pts: np.ndarray) -> float | None:
     try:
         import warp as wp
     except ImportError:
