@@ -38,6 +38,8 @@ def cli(args, cwd, timeout=300):
 
 
 # ------------------------------------------------------------------ success
+
+
 def test_bench_grid_prints_only_json(tmp_path):
     """`bench` output is machine-readable: stdout is one JSON document (warp's banner,
     when warp is installed, goes to stderr), and the grid rows agree with the brute force."""
@@ -47,8 +49,6 @@ def test_bench_grid_prints_only_json(tmp_path):
     (row,) = report["grid"]
     assert row["n"] == 2000 and row["counts_match_brute"]
     assert row["grid_s"] > 0 and row["brute_s"] > 0
-
-
 
 
 @pytest.fixture(scope="module")
