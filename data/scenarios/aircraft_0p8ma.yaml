@@ -28,7 +28,7 @@ interference:  # sec. 3.2, the rules of docs/model.md (calibration: docs/validat
   combine: strongest
   overlap_reference: full_disc
   distance_branch: smooth
-  every_steps: 8  # factors refreshed every 0.4 ms: extents within 3 % of every step
+  every_steps: 8  # factors refreshed every 0.4 ms: sled extents within 6 % of every step
 rotation:
   model: scalar_j
   substeps: 1
