@@ -228,3 +228,20 @@ def test_bench_points_hold_about_20_neighbours_and_match_brute_force(bench):
     row = time_taichi(random_points(4000), brute=True)
     assert row["counts_match_brute"]
     assert 15.0 < row["mean_neighbours"] < 20.0
+
+
+def test_serial_and_parallel_builds_give_the_same_layout(bench):
+    """The build's layout does not depend on how its loops run (serial on the CPU,
+    parallel on the GPUs): same entries, starts, cells and gathered positions."""
+    from taichi_chaff.kernels.grid import HashGrid
+
+    pts = np.random.default_rng(8).uniform(-0.6, 0.6, (N, 3))
+    bench.pos.from_numpy(pts)
+    layouts = []
+    for serial in (True, False):
+        grid = HashGrid(N, LARGE_TABLE, serial=serial)
+        grid.build(bench.pos, CUTOFF)
+        layouts.append([getattr(grid, k).to_numpy() for k in
+                        ("entries", "start", "cell", "sorted_pos")])
+    for a, b in zip(*layouts):
+        np.testing.assert_array_equal(a, b)
