@@ -95,6 +95,9 @@ def interference_factors(chaff: ti.template(), grid: ti.template(), p: IParams,
     """Write chaff.ax, chaff.ay from the grid built on chaff.pos (cell = cutoff)."""
     inv_cell = 1.0 / p.cutoff
     q_cut = p.cutoff / p.radius
+    full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
+    apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
+    cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
     ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
     for j in chaff.pos:
         ax = 1.0
@@ -119,15 +122,28 @@ def interference_factors(chaff: ti.template(), grid: ti.template(), p: IParams,
                     for sp in range(ns):
                         e_lo, e_hi = grid.span(c, sp, ns)
                         for e in range(e_lo, e_hi):
-                            k = grid.entries[e]
                             d = grid.sorted_pos[e] - xj
-                            r = d.norm()
-                            if k != j and chaff.grounded[k] == 0 and d.dot(nv) > 0.0 \
-                                    and r < p.cutoff:
-                                s = overlap_area(d, nv, nd_j, chaff.normal[k], p.radius)
-                                contrib = distance_factor(r / p.radius, q_cut, branch) * s / p.s_ref
-                                strongest = ti.max(strongest, contrib)
-                                total += contrib
+                            along = d.dot(nv)
+                            r2 = d.norm_sqr()
+                            k = j
+                            if along > 0.0 and r2 < cut2:  # cheap tests first
+                                k = grid.entries[e]
+                            r = ti.sqrt(r2)
+                            if k != j and chaff.grounded[k] == 0 and r < p.cutoff:
+                                a_l = distance_factor(r / p.radius, q_cut, branch)
+                                # Skip the overlap area where it is known to be zero or
+                                # cannot matter (both exact): the projected discs have radii
+                                # <= R, so they are apart once the centre lines are 2R apart
+                                # (eq. 35, l <= 0); with `strongest`, a neighbour that cannot
+                                # beat the best so far even at full overlap (s <= pi R^2).
+                                worth = r2 - along * along < apart2
+                                if ti.static(combine == COMBINE_STRONGEST):
+                                    worth = worth and a_l * full_bound > strongest
+                                if worth:
+                                    s = overlap_area(d, nv, nd_j, chaff.normal[k], p.radius)
+                                    contrib = a_l * s / p.s_ref
+                                    strongest = ti.max(strongest, contrib)
+                                    total += contrib
             if ti.static(combine == COMBINE_STRONGEST):
                 ax = 1.0 - strongest
             else:

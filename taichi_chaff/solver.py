@@ -65,7 +65,9 @@ class Simulation:
         self.flags = (sc.aero.enabled, sc.aero.enabled and sc.aero.damping == "strip",
                       sc.rotation.model == "euler", sc.ground.enabled)
         self.pre_step: list[Callable[[], None]] = []
-        self.every = sc.interference.every_steps  # pre-step stages run every k steps
+        # Pre-step stages run every step before `dense_steps`, then every `every` steps.
+        self.every = sc.interference.every_steps
+        self.dense_steps = int(np.ceil(sc.interference.every_step_until_s / sc.time.dt_s - 1e-9))
         self.grid = None
         if sc.interference.enabled and sc.aero.enabled:
             self._add_interference()
@@ -115,8 +117,9 @@ class Simulation:
         while done < nsteps:
             k = nsteps - done
             if self.pre_step:
-                k = min(k, self.every - self.steps % self.every)
-                if self.steps % self.every == 0:
+                dense = self.steps < self.dense_steps
+                k = 1 if dense else min(k, self.every - self.steps % self.every)
+                if dense or self.steps % self.every == 0:
                     for stage in self.pre_step:
                         stage()
             self.fields.step(self.params, k, *self.flags)

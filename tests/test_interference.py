@@ -368,6 +368,25 @@ def test_factors_follow_the_cloud_after_steps(sims):
     np.testing.assert_allclose(sim.fields.ax.to_numpy(), ref, rtol=0, atol=1e-6)
 
 
+def test_refresh_schedule_every_step_then_every_k(sims):
+    """Factors are refreshed at every step before `every_step_until_s` (the dense
+    stack), then every `every_steps` steps: 1 ms at dt 5e-5 s is steps 0-19, then
+    steps 24, 32, ..., 96 of 100."""
+    sim = sims.get("interference.every_steps=8", "interference.every_step_until_s=0.001",
+                   "time.dt_s=5e-5")
+    sim.set_state(random_cloud(17))
+    sim.steps = 0
+    seen = []
+    stage = sim.pre_step[0]
+    sim.pre_step[0] = lambda: (seen.append(sim.steps), stage())
+    try:
+        sim.advance(60)
+        sim.advance(40)  # across calls, the schedule goes on
+    finally:
+        sim.pre_step[0] = stage
+    assert seen == list(range(20)) + list(range(24, 100, 8))
+
+
 def test_factors_independent_of_table_size(sims):
     st = random_cloud(13)
     ref, _ = kernel_factors(sims.get(*SMOOTH_STRONGEST), st)

@@ -28,7 +28,8 @@ interference:  # sec. 3.2, the rules of docs/model.md (calibration: docs/validat
   combine: strongest
   overlap_reference: full_disc
   distance_branch: smooth
-  every_steps: 8  # factors refreshed every 0.4 ms: sled extents within 6 % of every step
+  every_step_until_s: 0.02  # every step while the stack separates (docs/validation.md)
+  every_steps: 8  # then every 0.4 ms: extents within 0.3 % of refreshing every step
 rotation:
   model: scalar_j
   substeps: 1
