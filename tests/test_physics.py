@@ -289,14 +289,14 @@ def test_trajectories_converge_first_order(cp):
 @pytest.mark.slow
 @pytest.mark.parametrize("cp", [
     pytest.param("physical", marks=pytest.mark.xfail(
-        strict=True, reason="with interference on, the X extents at 0.2 s change by 3.8 % "
-        "when dt halves (every span within 2 % for cp_arm=reversed)")),
+        strict=True, reason="with interference on, the X 1-99 % span at 0.2 s changes by "
+        "6.7 % when dt halves (every span within 2 % for cp_arm=reversed)")),
     "reversed"])
 def test_extents_converge_in_dt_with_interference(cp):
     """As test_extents_converge_in_dt, with the wake interference of sec. 3.2 refreshed
-    every 0.4 ms as shipped (every 8 steps of 5e-5 s, 16 of 2.5e-5 s): both extents
-    within 2 % (measured at most 0.9 % with cp_arm=reversed). A refresh interval fixed
-    in steps would halve with dt and move single outlying chaffs: z max-min by 4.2 %."""
+    as shipped: every step for the first 20 ms, then every 0.4 ms (8 steps of 5e-5 s,
+    16 of 2.5e-5 s; 8 steps at both gives the same figures). Both extents within 2 %
+    (measured at most 1.8 % with cp_arm=reversed, z 1-99 % span at 0.5 s)."""
     for t in (0.2, 0.5):
         a = sled_run(cp, 5e-5, True, every_steps=8).at(t)
         b = sled_run(cp, 2.5e-5, True, every_steps=16).at(t)
