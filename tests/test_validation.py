@@ -37,15 +37,15 @@ def _rel(ours: float, ref: float) -> float:
     return (ours - ref) / ref
 
 
-# Table 4 "Simulation results", 1-99 % span: every time, every axis. Achieved: 18.2 %
-# with seed 1 (Y at 0.8 s), at most 17.8 % with seeds 2-5, 17 % for the 5-seed mean.
+# Table 4 "Simulation results", 1-99 % span: every time, every axis. Achieved: 20.6 %
+# with seed 1 (Y at 0.8 s), at most 16.4 % with seeds 2-5, 17 % for the 5-seed mean.
 SLED_TOL = 0.22
-# Full extent: Y and Z within 13 %; X runs long after 0.8 s (seed 1: +20.6 % at 1.5 s).
+# Full extent: Y and Z within 14 %; X runs long after 0.8 s (seed 1: +22.2 % at 1.5 s).
 SLED_TOL_FULL = {"x": 0.25, "y": 0.22, "z": 0.22}
-# Sec. 5.1 at 0.5 s and 2 s. Achieved with seeds 1-5: span 20.2-20.7 %, full extent
-# 22.6-23.6 % (both X at 2 s).
+# Sec. 5.1 at 0.5 s and 2 s. Achieved with seeds 1-5: span 19.9-20.9 %, full extent
+# 22.6-24.2 % (both X at 2 s).
 AIRCRAFT_TOL = {"p98": 0.25, "len": 0.30}
-AIRCRAFT_EARLY_MAX = 2.4  # 0.05 s is not reproduced: ours is 1.5-2.1x the paper's
+AIRCRAFT_EARLY_MAX = 2.4  # 0.05 s is not reproduced: ours is 1.4-2.0x the paper's
 
 
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
