@@ -34,8 +34,11 @@ def bench(sizes: list[int], steps: int = 20, numpy_max: int = 100_000, arch: str
     for n in sizes:
         base = [f"chaff.count={n}", "ground.enabled=false"]
         row = {"n": n}
+        # With interference: the shipped refresh every 8 steps, without the every-step
+        # refresh of the first 20 ms (the points are spread, not a stack).
         for key, extra in (("taichi", "false"), ("taichi_interference", "true")):
-            sc = load_scenario(None, base + [f"interference.enabled={extra}"])
+            sc = load_scenario(None, base + [f"interference.enabled={extra}",
+                                             "interference.every_step_until_s=0"])
             state = initial_cloud(sc)
             state.pos = random_points(n)  # about 20 neighbours within the cutoff
             sim = Simulation(sc, arch=arch, threads=threads, state=state)
