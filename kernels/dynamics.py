@@ -68,6 +68,16 @@ def rotate_about(q, w, h):
     return out * (1.0 / out.norm())
 
 
+@ti.func
+def semi_implicit(w, hh, acc, kd):
+    """w advanced by hh with the rate acc explicit and the damping rates kd (of w_x,
+    w_z) implicit: (w + hh acc) / (1 + hh k)."""
+    out = w + hh * acc
+    out[0] /= 1.0 + hh * kd[0]
+    out[2] /= 1.0 + hh * kd[1]
+    return out
+
+
 @ti.data_oriented
 class ChaffFields:
     """SoA state of N chaffs plus the coefficient and damping tables."""
@@ -190,14 +200,9 @@ class ChaffFields:
         the damping semi-implicit, w / (1 + k hh), which is exact for 1-D quadratic
         drag and cannot flip the sign of w (NOTES, Rotation)."""
         acc, kd = self.rates(p, w, m_b, cbd, damping_on, euler)
-        w_mid = w + 0.5 * hh * acc
-        w_mid[0] /= 1.0 + 0.5 * hh * kd[0]
-        w_mid[2] /= 1.0 + 0.5 * hh * kd[1]
+        w_mid = semi_implicit(w, 0.5 * hh, acc, kd)
         acc, kd = self.rates(p, w_mid, m_b, cbd, damping_on, euler)
-        out = w + hh * acc
-        out[0] /= 1.0 + hh * kd[0]
-        out[2] /= 1.0 + hh * kd[1]
-        return out
+        return semi_implicit(w, hh, acc, kd)
 
     @ti.func
     def advance_one(self, p, i, x, v, q, w, aero_on: ti.template(), damping_on: ti.template(),

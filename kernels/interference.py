@@ -125,9 +125,9 @@ def interference_factors(chaff: ti.template(), grid: ti.template(), p: IParams,
                             d = grid.sorted_pos[e] - xj
                             along = d.dot(nv)
                             r2 = d.norm_sqr()
-                            k = j
-                            if along > 0.0 and r2 < cut2:  # cheap tests first
-                                k = grid.entries[e]
+                            if along <= 0.0 or r2 >= cut2:  # cheap tests first
+                                continue
+                            k = grid.entries[e]
                             r = ti.sqrt(r2)
                             if k != j and chaff.grounded[k] == 0 and r < p.cutoff:
                                 a_l = distance_factor(r / p.radius, q_cut, branch)
