@@ -4,27 +4,22 @@ from __future__ import annotations
 
 import json
 import os
-import time
 
 from .config import load_scenario
 from .launcher import initial_cloud
-from .bench_grid import bench_grid, random_points
+from .bench_grid import GRID_SIZES, bench_grid, best_of, random_points
 from .reference import ReferenceStep
 from .solver import Simulation
 
 
-def _rate(fn, n: int, steps: int, repeats: int = 3) -> float:
-    """Chaff-steps per second, best of ``repeats`` runs of ``steps`` steps."""
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn(steps)
-        best = min(best, time.perf_counter() - t0)
-    return n * steps / best
+def _rate(fn, n: int, steps: int) -> float:
+    """Chaff-steps per second, best of three runs of ``steps`` steps (warmed up by
+    the caller)."""
+    return n * steps / best_of(lambda: fn(steps), repeats=3, budget_s=0.0, warm_up=False)
 
 
 def bench(sizes: list[int], steps: int = 20, numpy_max: int = 100_000, arch: str = "cpu",
-          threads: int | None = None, grid_sizes=(10_000, 100_000, 1_000_000)) -> dict:
+          threads: int | None = None, grid_sizes=GRID_SIZES) -> dict:
     """Step rates without and with interference (chaffs spread uniformly with about
     20 neighbours each within the cutoff), the NumPy reference's rate (without
     interference), and the neighbour-search benchmark."""

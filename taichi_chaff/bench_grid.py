@@ -23,11 +23,15 @@ def random_points(n: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(0.0, side, (n, 3))
 
 
-def _best_of(fn, repeats: int = 5, budget_s: float = 0.5) -> float:
-    """Fastest of at least ``repeats`` calls after a warm-up (compilation), more for
-    short calls (up to ``budget_s`` in all): a 2 ms call needs many tries to show
+GRID_SIZES = (10_000, 100_000, 1_000_000)  # the neighbour-search benchmark's N
+
+
+def best_of(fn, repeats: int = 5, budget_s: float = 0.5, warm_up: bool = True) -> float:
+    """Fastest of at least ``repeats`` calls, after a warm-up call (compilation), more
+    for short calls (up to ``budget_s`` in all): a 2 ms call needs many tries to show
     its speed on a shared machine."""
-    fn()
+    if warm_up:
+        fn()
     times = []
     while len(times) < repeats or (sum(times) < budget_s and len(times) < 200):
         t0 = time.perf_counter()
@@ -56,7 +60,7 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
             grid.count_neighbours(1.0 / CUTOFF, CUTOFF, cnt, ids)
             ti.sync()
 
-        out[key] = _best_of(grid_pass)
+        out[key] = best_of(grid_pass)
     grid_counts = cnt.to_numpy()  # of the f64 pass, the last one
     out["mean_neighbours"] = float(grid_counts.mean())
     if brute:
@@ -75,7 +79,7 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
             brute_pass()
             ti.sync()
 
-        out["brute_s"] = _best_of(run_brute, repeats=3)
+        out["brute_s"] = best_of(run_brute, repeats=3)
         out["counts_match_brute"] = bool(np.array_equal(cnt.to_numpy(), grid_counts))
     return out
 
@@ -118,10 +122,10 @@ def _time_warp(pts: np.ndarray) -> float | None:
         wp.launch(count, dim=len(pts), inputs=[grid.id, points, CUTOFF, counts], device="cpu")
         wp.synchronize()
 
-    return _best_of(warp_pass)
+    return best_of(warp_pass)
 
 
-def bench_grid(sizes=(10_000, 100_000, 1_000_000), brute_max: int = 10_000) -> list[dict]:
+def bench_grid(sizes=GRID_SIZES, brute_max: int = 10_000) -> list[dict]:
     rows = []
     for n in sizes:
         pts = random_points(n)

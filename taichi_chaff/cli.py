@@ -138,10 +138,9 @@ def _cmd_bench(args) -> int:
         bench_render(sizes, arch=args.arch, threads=args.threads)
         return 0
     if args.grid:
-        from .bench_grid import print_grid_bench
+        from .bench_grid import GRID_SIZES, print_grid_bench
 
-        print_grid_bench(sizes if args.sizes else (10_000, 100_000, 1_000_000), args.arch,
-                         args.threads)
+        print_grid_bench(sizes if args.sizes else GRID_SIZES, args.arch, args.threads)
         return 0
     from .bench import bench
 
