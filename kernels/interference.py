@@ -15,7 +15,7 @@ IParams = ti.types.struct(
 )
 
 BRANCH_SMOOTH, BRANCH_PRINTED = 0, 1
-COMBINE_STRONGEST, COMBINE_SUM = 0, 1
+COMBINE_STRONGEST, COMBINE_SUM, COMBINE_PRODUCT = 0, 1, 2
 
 
 @ti.func
@@ -109,6 +109,7 @@ def interference_factors(chaff: ti.template(), grid: ti.template(), p: IParams,
             cj = grid.cell_of(xj, inv_cell)
             strongest = 0.0
             total = 0.0
+            prod = 1.0
             for dy, dz in ti.ndrange((-1, 2), (-1, 2)):
                 c = cj + ti.Vector([0, dy, dz])
                 # The row of cells c + (-1..1, 0, 0) as a box relative to x_j: skip it
@@ -122,30 +123,36 @@ def interference_factors(chaff: ti.template(), grid: ti.template(), p: IParams,
                     for sp in range(ns):
                         e_lo, e_hi = grid.span(c, sp, ns)
                         for e in range(e_lo, e_hi):
+                            if ti.static(combine == COMBINE_PRODUCT):
+                                if prod == 0.0:  # a factor 0 ends it: nothing can change
+                                    break
                             d = grid.sorted_pos[e] - xj
                             along = d.dot(nv)
                             r2 = d.norm_sqr()
-                            if along <= 0.0 or r2 >= cut2:  # cheap tests first
+                            # Cheap tests first. The last is exact: the projected discs
+                            # have radii <= R, so they are apart once the centre lines are
+                            # 2R apart (eq. 35, l <= 0).
+                            if along <= 0.0 or r2 >= cut2 or r2 - along * along >= apart2:
                                 continue
                             k = grid.entries[e]
                             r = ti.sqrt(r2)
                             if k != j and chaff.grounded[k] == 0 and r < p.cutoff:
                                 a_l = distance_factor(r / p.radius, q_cut, branch)
-                                # Skip the overlap area where it is known to be zero or
-                                # cannot matter (both exact): the projected discs have radii
-                                # <= R, so they are apart once the centre lines are 2R apart
-                                # (eq. 35, l <= 0); with `strongest`, a neighbour that cannot
+                                # With `strongest`, skip (exactly) a neighbour that cannot
                                 # beat the best so far even at full overlap (s <= pi R^2).
-                                worth = r2 - along * along < apart2
+                                worth = True
                                 if ti.static(combine == COMBINE_STRONGEST):
-                                    worth = worth and a_l * full_bound > strongest
+                                    worth = a_l * full_bound > strongest
                                 if worth:
                                     s = overlap_area(d, nv, nd_j, chaff.normal[k], p.radius)
                                     contrib = a_l * s / p.s_ref
                                     strongest = ti.max(strongest, contrib)
                                     total += contrib
+                                    prod *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)  # each wake passes 1 - c
             if ti.static(combine == COMBINE_STRONGEST):
                 ax = 1.0 - strongest
+            elif ti.static(combine == COMBINE_PRODUCT):
+                ax = prod
             else:
                 ax = ti.max(1.0 - total, p.min_factor)
         chaff.ax[j] = ax

@@ -46,15 +46,19 @@ AXES = ("x", "y", "z")
 # One-at-a-time changes around the shipped (calibrated) scenarios: (label, overrides).
 CHOICES = [
     ("shipped", []),
-    ("uncalibrated", ["aero.cp_arm=physical", "chaff.density_kg_m3=7800", "aero.damping_scale=1"]),
+    ("uncalibrated", ["aero.cp_arm=physical", "chaff.density_kg_m3=7800", "aero.damping_scale=1",
+                      "interference.combine=strongest"]),
     ("cp_arm=physical", ["aero.cp_arm=physical"]),
     ("damping_scale=1", ["aero.damping_scale=1"]),
-    ("damping_scale=100", ["aero.damping_scale=100"]),
+    ("damping_scale=1000", ["aero.damping_scale=1000"]),
     ("damping_scale=1e4", ["aero.damping_scale=10000"]),
     ("density=7800 (steel)", ["chaff.density_kg_m3=7800"]),
     ("omega_disp=1000", ["launcher.omega_dispersion_rad_s=1000"]),
+    ("speed_disp=1 m/s", ["launcher.speed_dispersion_m_s=1"]),
+    ("stack_spacing=0.1 mm", ["launcher.stack_spacing_m=0.0001"]),
     ("stack_spacing=1 mm", ["launcher.stack_spacing_m=0.001"]),
     ("interference off", ["interference.enabled=false"]),
+    ("combine=strongest", ["interference.combine=strongest"]),
     ("combine=sum", ["interference.combine=sum"]),
     ("overlap=half_disc", ["interference.overlap_reference=half_disc"]),
     ("rotation=euler", ["rotation.model=euler"]),
@@ -62,15 +66,6 @@ CHOICES = [
 SETS = {
     "final": [("shipped", [])],
     "choices": CHOICES,
-    # the starting point: the scenario before calibration (physical arm, steel, strip damping)
-    "uncalibrated": [
-        ("uncalibrated", ["aero.cp_arm=physical", "chaff.density_kg_m3=7800",
-                          "aero.damping_scale=1", "launcher.omega_dispersion_rad_s=0"]),
-        ("reversed only", ["chaff.density_kg_m3=7800", "aero.damping_scale=1",
-                           "launcher.omega_dispersion_rad_s=0"]),
-        ("reversed+Al", ["aero.damping_scale=1", "launcher.omega_dispersion_rad_s=0"]),
-        ("reversed+Al+damping", ["launcher.omega_dispersion_rad_s=0"]),
-    ],
 }
 
 

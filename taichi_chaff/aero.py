@@ -27,7 +27,7 @@ ANGLE_SPAN_DEG = (0.0, 90.0)
 # Construction of the default table (docs/aero_table.md, "Construction").
 MACH_REF = 0.6  # Mach number of the paper's Table 1
 CHORD_REF_M = 0.030  # Table 1 chord: sideslip 90 deg, flow along the 30 mm side
-CX0 = 0.01  # skin-friction and edge drag at zero incidence
+CX0 = 0.011  # skin friction plus edge drag at zero incidence (docs/aero_table.md)
 ALPHA_STALL_DEG = 32.5  # wind-tunnel stall angle (paper text)
 CY_MAX_EXP = 1.1569  # wind-tunnel maximum lift coefficient (paper text)
 ALPHA_LAW_LOW_DEG = 20.0  # below: cx = cx0 + cy tan(alpha)

@@ -119,7 +119,7 @@ class Interference(_Strict):
     cutoff_radii: Annotated[float, Field(gt=1, le=100)] = 10.0  # eq. (40): 10 R
     distance_branch: Literal["smooth", "printed"] = "smooth"
     overlap_reference: Literal["full_disc", "half_disc"] = "full_disc"
-    combine: Literal["strongest", "sum"] = "strongest"
+    combine: Literal["strongest", "sum", "product"] = "strongest"
     min_factor: Annotated[float, Field(ge=-10, le=1)] = -0.178  # floor of "sum"
     lift_ratio: Annotated[float, Field(ge=0, le=10)] = 1.0  # k of eq. (41)
     table_size: Annotated[int, Field(ge=1, le=2**30, strict=True)] | None = None  # default 2N, pow2

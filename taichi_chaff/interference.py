@@ -83,6 +83,15 @@ def overlap_area(d, nv, nd_j, nd_k, radius: float):
     return np.where(l > 0, s * lam, 0.0)
 
 
+def combine(c: np.ndarray, cfg: Interference) -> float:
+    """a_x' from the contributions c_k = a_l s / s_ref of the chaffs in front (docs/model.md)."""
+    if cfg.combine == "strongest":
+        return 1.0 - max(c.max(), 0.0)
+    if cfg.combine == "product":  # each wake passes the fraction 1 - c_k, within [0, 1]
+        return float(np.prod(np.clip(1.0 - c, 0.0, 1.0)))
+    return max(1.0 - c.sum(), cfg.min_factor)
+
+
 def factors_bruteforce(pos, vel, nd, grounded, sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """a_x', a_y' of every chaff by checking every pair: O(N^2), for tests."""
     cfg = sc.interference
@@ -106,5 +115,5 @@ def factors_bruteforce(pos, vel, nd, grounded, sc: Scenario) -> tuple[np.ndarray
         m = int(sel.sum())
         s = overlap_area(d[sel], np.tile(nv, (m, 1)), np.tile(nd[j], (m, 1)), nd[sel], radius)
         c = distance_factor(r[sel] / radius, cfg.cutoff_radii, cfg.distance_branch) * s / s_ref
-        ax[j] = 1.0 - max(c.max(), 0.0) if cfg.combine == "strongest" else max(1.0 - c.sum(), cfg.min_factor)
+        ax[j] = combine(c, cfg)
     return ax, cfg.lift_ratio * ax

@@ -77,7 +77,7 @@ class Simulation:
     def _add_interference(self) -> None:
         from .kernels.grid import HashGrid
         from .kernels.interference import (BRANCH_PRINTED, BRANCH_SMOOTH, COMBINE_STRONGEST,
-                                           COMBINE_SUM, IParams, interference_factors)
+                                           COMBINE_SUM, COMBINE_PRODUCT, IParams, interference_factors)
 
         cfg, sc = self.scenario.interference, self.scenario
         radius = equivalent_radius(sc.chaff.side_a_m, sc.chaff.side_b_m)
@@ -90,7 +90,7 @@ class Simulation:
                           k_lift=cfg.lift_ratio, min_factor=cfg.min_factor,
                           wind=ti.types.vector(3, float)(sc.atmosphere.wind_m_s))
         branch = BRANCH_PRINTED if cfg.distance_branch == "printed" else BRANCH_SMOOTH
-        combine = COMBINE_SUM if cfg.combine == "sum" else COMBINE_STRONGEST
+        combine = {"sum": COMBINE_SUM, "product": COMBINE_PRODUCT}.get(cfg.combine, COMBINE_STRONGEST)
 
         def stage():
             self.grid.build(self.fields.pos, cutoff)

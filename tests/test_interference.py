@@ -151,7 +151,7 @@ def test_table2_numpy(alpha):
     s = overlap_area(R * LINE, nv, up, up, R)
     u = math.sin(abs(alpha - 30) * DEG) / (2.0 * math.sin(alpha * DEG))
     assert s[0] / (math.pi * R * R) == pytest.approx(lens_fraction(u), abs=1e-9)
-    sc = load_scenario(None, ["chaff.count=2"])  # smooth branch: continuous at r = R
+    sc = load_scenario(None, ["chaff.count=2", "interference.combine=strongest"])  # smooth branch
     ax, ay = oracle(pair_state(nv, R, n=2), sc)
     assert ax[0] == pytest.approx(TABLE2[alpha][0], abs=1e-3)
     assert ax[0] == pytest.approx(table2_hand(alpha), abs=1e-9)
@@ -162,7 +162,8 @@ def test_table2_numpy(alpha):
 
 @pytest.mark.parametrize("rho", sorted(TABLE3))
 def test_table3_numpy(rho):
-    sc = load_scenario(None, ["chaff.count=2", "interference.distance_branch=printed",
+    sc = load_scenario(None, ["chaff.count=2", "interference.combine=strongest",
+                              "interference.distance_branch=printed",
                               "interference.lift_ratio=0.8"])
     ax, ay = oracle(pair_state(LINE, 1.11 * R, rho, n=2), sc)
     assert ax[0] == pytest.approx(TABLE3[rho][0], abs=1e-3)
@@ -253,6 +254,19 @@ def test_cutoff_printed_sum_numpy():
         assert oracle(st, sc)[0][0] == pytest.approx(want, abs=1e-6), q
 
 
+def test_combine_rules_two_wakes_numpy():
+    # Two chaffs straight ahead of j (full overlap, s = pi R^2) at 2 R and 3 R, smooth
+    # branch: a_l(q) = 1.178 (1 - (q - 1)/9)^2, so c = 0.930765... and 0.712592...
+    down = np.array([0.0, -1.0, 0.0])
+    st = padded_state([BASE, BASE - [0.0, 2 * R, 0.0], BASE - [0.0, 3 * R, 0.0]], [10 * down] * 3,
+                      [quat_tilt_z(0.0)] * 3, n=3)
+    c2, c3 = 1.178 * (8 / 9) ** 2, 1.178 * (7 / 9) ** 2
+    for rule, want in (("strongest", 1 - c2), ("product", (1 - c2) * (1 - c3)),
+                       ("sum", -0.178)):
+        sc = load_scenario(None, ["chaff.count=3", f"interference.combine={rule}"])
+        assert oracle(st, sc)[0][0] == pytest.approx(want, abs=1e-12), rule
+
+
 # ---------------------------------------------------------------- Taichi stage
 
 class Sims:
@@ -282,12 +296,14 @@ def kernel_factors(sim, st):
     return sim.fields.ax.to_numpy(), sim.fields.ay.to_numpy()
 
 
-SMOOTH_STRONGEST = ()
-PRINTED_STRONGEST = ("interference.distance_branch=printed", "interference.lift_ratio=0.8")
+SMOOTH_STRONGEST = ("interference.combine=strongest",)
+PRINTED_STRONGEST = ("interference.combine=strongest", "interference.distance_branch=printed",
+                     "interference.lift_ratio=0.8")
 SMOOTH_SUM = ("interference.combine=sum", "interference.overlap_reference=half_disc",
               "atmosphere.wind_m_s=[5.0,0.0,-2.0]")
 PRINTED_SUM = ("interference.distance_branch=printed", "interference.combine=sum",
                "interference.min_factor=-0.5")
+SMOOTH_PRODUCT = ("interference.combine=product",)
 
 
 def test_table2_and_table3_kernel(sims):
@@ -329,8 +345,9 @@ def test_behind_side_by_side_isolated_cutoff_kernel(sims):
 
 
 @pytest.mark.parametrize("overrides, min_affected", [
-    (SMOOTH_STRONGEST, 50), (PRINTED_STRONGEST, 5), (SMOOTH_SUM, 50), (PRINTED_SUM, 50)],
-    ids=["smooth-strongest", "printed-strongest", "smooth-sum", "printed-sum"])
+    (SMOOTH_STRONGEST, 50), (PRINTED_STRONGEST, 5), (SMOOTH_SUM, 50), (PRINTED_SUM, 50),
+    (SMOOTH_PRODUCT, 50)],
+    ids=["smooth-strongest", "printed-strongest", "smooth-sum", "printed-sum", "smooth-product"])
 def test_kernel_equals_bruteforce_on_dense_clouds(sims, overrides, min_affected):
     sim = sims.get(*overrides)
     sc = sim.scenario
@@ -390,9 +407,10 @@ def test_refresh_schedule_every_step_then_every_k(sims):
 def test_factors_independent_of_table_size(sims):
     st = random_cloud(13)
     ref, _ = kernel_factors(sims.get(*SMOOTH_STRONGEST), st)
-    small, _ = kernel_factors(sims.get("interference.table_size=64"), st)
+    small, _ = kernel_factors(sims.get(*SMOOTH_STRONGEST, "interference.table_size=64"), st)
     assert sims.get(*SMOOTH_STRONGEST).grid.table_size != 64
-    # Same contributions, same maximum: bit-identical.
+    # Same contributions, same maximum: bit-identical. (A sum or product of them
+    # depends on the visiting order at the rounding level.)
     np.testing.assert_array_equal(small, ref)
     assert np.mean(ref < 0.999) > 0.3
 

@@ -103,9 +103,10 @@ def test_uniform_attitudes_are_eq3_triads_in_range():
 
 
 def test_seed_determines_cloud():
-    a = initial_cloud(scenario("chaff.count=300", "seed=42", "launcher.omega_dispersion_rad_s=50"))
-    b = initial_cloud(scenario("chaff.count=300", "seed=42", "launcher.omega_dispersion_rad_s=50"))
-    c = initial_cloud(scenario("chaff.count=300", "seed=43", "launcher.omega_dispersion_rad_s=50"))
+    random = ("launcher.omega_dispersion_rad_s=50", "launcher.speed_dispersion_m_s=1")
+    a = initial_cloud(scenario("chaff.count=300", "seed=42", *random))
+    b = initial_cloud(scenario("chaff.count=300", "seed=42", *random))
+    c = initial_cloud(scenario("chaff.count=300", "seed=43", *random))
     for name in ("pos", "vel", "quat", "omega", "grounded"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     for name in ("vel", "quat", "omega"):  # the random parts

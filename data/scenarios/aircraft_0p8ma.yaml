@@ -18,17 +18,17 @@ launcher:
   position_m: [0.0, 0.0, 0.0]
   direction: [0.0, 0.0, 1.0]
   speed_m_s: 25.0
-  speed_dispersion_m_s: 1.0
-  stack_spacing_m: 1.0e-4
+  speed_dispersion_m_s: 0.0  # the paper gives one launch speed
+  stack_spacing_m: 2.0e-4  # 0.1 mm foils, 0.1 mm apart (docs/validation.md)
 aero:
   cp_arm: reversed  # edge-on stable: reproduces the paper's clouds (docs/validation.md)
-  damping_scale: 1000.0  # stands in for the flow's pitch damping (docs/validation.md)
+  damping_scale: 3000.0  # stands in for the flow's pitch damping (docs/validation.md)
 interference:  # sec. 3.2, the rules of docs/model.md (calibration: docs/validation.md)
   enabled: true
-  combine: strongest
+  combine: product  # each wake in front passes 1 - c_k (docs/model.md)
   overlap_reference: full_disc
   distance_branch: smooth
-  every_step_until_s: 0.02  # every step while the stack separates (docs/validation.md)
+  every_step_until_s: 0.05  # every step while the stack separates (docs/validation.md)
   every_steps: 8  # then every 0.4 ms: extents within 0.3 % of refreshing every step
 rotation:
   model: scalar_j
