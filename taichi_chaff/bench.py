@@ -30,7 +30,7 @@ def bench(sizes: list[int], steps: int = 20, numpy_max: int = 100_000, arch: str
         base = [f"chaff.count={n}", "ground.enabled=false"]
         row = {"n": n}
         # With interference: the shipped refresh every 8 steps, without the every-step
-        # refresh of the first 20 ms (the points are spread, not a stack).
+        # refresh of the first 50 ms (the points are spread, not a stack).
         for key, extra in (("taichi", "false"), ("taichi_interference", "true")):
             sc = load_scenario(None, base + [f"interference.enabled={extra}",
                                              "interference.every_step_until_s=0"])

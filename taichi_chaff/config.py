@@ -125,7 +125,7 @@ class Interference(_Strict):
     table_size: Annotated[int, Field(ge=1, le=2**30, strict=True)] | None = None  # default 2N, pow2
     every_steps: Annotated[int, Field(ge=1, le=1000, strict=True)] = 1  # factors refreshed every k steps
     # ... but every step before this time, while the stack separates (docs/model.md)
-    every_step_until_s: Annotated[float, Field(ge=0, le=1e3)] = 0.02
+    every_step_until_s: Annotated[float, Field(ge=0, le=1e3)] = 0.05
 
     @field_validator("table_size")
     @classmethod

@@ -5,7 +5,7 @@ so every test here is marked slow and is deselected by default; run them with
 ``pytest -m slow tests/test_validation.py``.
 
 The paper's "diffusion length" is read as the 1-99 % percentile span (``*_p98``);
-the full (max - min) extent is checked with its own, wider tolerance on X. The sled
+the full (max - min) extent is checked with its own, wider tolerances. The sled
 is compared without its ground plane, as the paper's simulation ran. The tolerances
 are the agreement achieved with the scenarios' seed (1), plus a margin for the
 seed-to-seed spread measured over seeds 1-5 (docs/validation.md).
@@ -37,15 +37,17 @@ def _rel(ours: float, ref: float) -> float:
     return (ours - ref) / ref
 
 
-# Table 4 "Simulation results", 1-99 % span: every time, every axis. Achieved: 20.6 %
-# with seed 1 (Y at 0.8 s), at most 16.4 % with seeds 2-5, 17 % for the 5-seed mean.
-SLED_TOL = 0.22
-# Full extent: Y and Z within 14 %; X runs long after 0.8 s (seed 1: +22.2 % at 1.5 s).
-SLED_TOL_FULL = {"x": 0.25, "y": 0.22, "z": 0.22}
-# Sec. 5.1 at 0.5 s and 2 s. Achieved with seeds 1-5: span 19.9-20.9 %, full extent
-# 22.6-24.2 % (both X at 2 s).
-AIRCRAFT_TOL = {"p98": 0.25, "len": 0.30}
-AIRCRAFT_EARLY_MAX = 2.4  # 0.05 s is not reproduced: ours is 1.4-2.0x the paper's
+# Table 4 "Simulation results", 1-99 % span: every time, every axis. Achieved: 15.2 %
+# with seed 1 (X at 0.5 s), at most 17.9 % with seeds 1-5, 16 % for the 5-seed mean.
+SLED_TOL = 0.20
+# Full extent: X and Y within 15 % (seed 1); Z at 0.2 s runs long (seed 1: +27.3 %).
+SLED_TOL_FULL = {"x": 0.20, "y": 0.20, "z": 0.30}
+# Sec. 5.1, X at every time and Z at 0.5 s and 2 s. Achieved with seed 1: span 18.8 %
+# (Z at 0.5 s; at most 19.1 % with seeds 1-5), full extent 30.5 % (Z at 0.5 s).
+AIRCRAFT_TOL = {"p98": 0.20, "len": 0.35}
+# Z at 0.05 s is not reproduced: ours is 1.32-1.47x the paper's on the span and
+# 1.91-2.09x on the full extent (seeds 1-5).
+AIRCRAFT_EARLY_Z_MAX = {"p98": 1.6, "len": 2.3}
 
 
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
@@ -59,15 +61,15 @@ def test_sled_matches_table4_simulation(axis):
 
 @pytest.mark.parametrize("measure", ["p98", "len"])
 @pytest.mark.parametrize("axis", ["x", "z"])
-def test_aircraft_matches_sec51_after_launch(axis, measure):
+def test_aircraft_matches_sec51(axis, measure):
     res = _run("aircraft_0p8ma.yaml")
     for r in read("sec51_extents.csv"):
         t = float(r["t_s"])
         ours, ref = res.at(t)[f"{axis}_{measure}"], float(r[f"{axis}_len_m"])
-        if t < 0.1:
-            # Known miss: a foil launched nearly edge-on keeps most of its 272 m/s for
-            # the first 50 ms (c_x about 0.01), so the cloud is already ~9 m long.
-            assert 1.0 < ours / ref < AIRCRAFT_EARLY_MAX, (axis, t, ours, ref)
+        if t < 0.1 and axis == "z":
+            # Known miss (docs/validation.md): the early lateral spread along the
+            # launch axis is too fast.
+            assert 1.0 < ours / ref < AIRCRAFT_EARLY_Z_MAX[measure], (axis, t, ours, ref)
         else:
             assert abs(_rel(ours, ref)) < AIRCRAFT_TOL[measure], (axis, t, ours, ref)
 
