@@ -146,9 +146,13 @@ def interference_factors(chaff: ti.template(), grid: ti.template(), p: IParams,
                                 if worth:
                                     s = overlap_area(d, nv, nd_j, chaff.normal[k], p.radius)
                                     contrib = a_l * s / p.s_ref
-                                    strongest = ti.max(strongest, contrib)
-                                    total += contrib
-                                    prod *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)  # each wake passes 1 - c
+                                    if ti.static(combine == COMBINE_STRONGEST):
+                                        strongest = ti.max(strongest, contrib)
+                                    elif ti.static(combine == COMBINE_PRODUCT):
+                                        # each wake passes on the fraction 1 - c
+                                        prod *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)
+                                    else:
+                                        total += contrib
             if ti.static(combine == COMBINE_STRONGEST):
                 ax = 1.0 - strongest
             elif ti.static(combine == COMBINE_PRODUCT):

@@ -77,7 +77,8 @@ def test_ground_stops_chaffs_exactly(height):
     spin; grounded_frac counts exactly the chaffs whose parabola is below it."""
     dt = 1e-3
     ov = [*ISOLATED, "aero.enabled=false", "chaff.count=500", "launcher.speed_m_s=2.0",
-          "launcher.speed_dispersion_m_s=1.0", "launcher.omega_dispersion_rad_s=50", f"launcher.position_m=[0.5, {1.5 + height}, -1.0]",
+          "launcher.speed_dispersion_m_s=1.0", "launcher.omega_dispersion_rad_s=50",
+          f"launcher.position_m=[0.5, {1.5 + height}, -1.0]",
           f"ground.height_m={height}", f"time.dt_s={dt}", "time.duration_s=1.5"]
     res = run(None, overrides=ov, plots=False)
     c0 = initial_cloud(scenario(*ov))
