@@ -16,10 +16,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--source", choices=("exp", "num"), default="exp",
                         help="Table 1 column to build from (default: exp, the wind-tunnel data)")
+    parser.add_argument("--mach-scaling", choices=("none", "prandtl_glauert"), default="none",
+                        help="Mach dependence (default: none, as the shipped table)")
     parser.add_argument("--output", type=pathlib.Path, default=REPO_DEFAULT,
                         help="output CSV (default: data/aero/default.csv)")
     args = parser.parse_args()
-    table = build_default_table(args.source)
+    table = build_default_table(args.source, args.mach_scaling)
     write_table(table, args.output)
     print(f"wrote {args.output} ({table.cx.size} grid points)")
 

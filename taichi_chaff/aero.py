@@ -27,7 +27,7 @@ ANGLE_SPAN_DEG = (0.0, 90.0)
 # Construction of the default table (docs/aero_table.md, "Construction").
 MACH_REF = 0.6  # Mach number of the paper's Table 1
 CHORD_REF_M = 0.030  # Table 1 chord: sideslip 90 deg, flow along the 30 mm side
-CX0 = 0.011  # skin friction plus edge drag at zero incidence (docs/aero_table.md)
+CX0 = 0.010  # skin friction plus edge drag at zero incidence (docs/aero_table.md)
 ALPHA_STALL_DEG = 32.5  # wind-tunnel stall angle (paper text)
 CY_MAX_EXP = 1.1569  # wind-tunnel maximum lift coefficient (paper text)
 ALPHA_LAW_LOW_DEG = 20.0  # below: cx = cx0 + cy tan(alpha)
@@ -37,6 +37,7 @@ XF_C_ZERO_ALPHA = 0.25  # thin-airfoil theory: quarter chord
 XF_C_BROADSIDE = 0.5  # plate normal to the flow: symmetry
 SIDESLIP0_GAIN = 0.05  # sideslip 0 vs 90: f(alpha) = 1 + 0.05 cos^2(alpha)
 MACH_PG_MAX = 0.8  # Prandtl-Glauert factor held constant above
+MACH_SCALINGS = ("none", "prandtl_glauert")  # aero.mach_scaling (docs/aero_table.md)
 DEFAULT_MACH = np.round(np.linspace(0.1, 1.2, 12), 12)
 DEFAULT_ALPHA_DEG = np.linspace(0.0, 90.0, 37)  # 2.5 deg: 32.5 is a node
 DEFAULT_SIDESLIP_DEG = np.linspace(0.0, 90.0, 7)
@@ -144,6 +145,14 @@ def _read_csv(path: pathlib.Path) -> list[tuple[int, list[str]]]:
                  if line.strip() and not line.lstrip().startswith("#")]
     return [(i, [field.strip() for field in row])
             for (i, _), row in zip(lines, csv.reader(line for _, line in lines))]
+
+
+def scenario_table(aero) -> AeroTable:
+    """The table a scenario's ``aero`` section names: its file, else the default
+    constructed with its ``mach_scaling`` (the shipped CSV for "none")."""
+    if aero.table is not None or aero.mach_scaling == "none":
+        return load_table(aero.table)
+    return build_default_table(mach_scaling=aero.mach_scaling)
 
 
 def load_table(path: str | os.PathLike | None = None) -> AeroTable:
@@ -289,10 +298,17 @@ def prandtl_glauert_ratio(mach) -> np.ndarray:
     return math.sqrt(1.0 - MACH_REF**2) / np.sqrt(1.0 - m**2)
 
 
-def build_default_table(source: str = "exp") -> AeroTable:
-    """The shipped default table, built from the "exp" or "num" column of Table 1."""
+def build_default_table(source: str = "exp", mach_scaling: str = "none") -> AeroTable:
+    """The constructed default table, from the "exp" or "num" column of Table 1.
+
+    ``mach_scaling="none"`` (the shipped CSV) uses Table 1's Ma 0.6 coefficients at
+    every Mach number; ``"prandtl_glauert"`` scales them as in docs/aero_table.md.
+    """
     if source not in ("exp", "num"):
         raise ValueError(f"build_default_table: source must be 'exp' or 'num', got {source!r}")
+    if mach_scaling not in MACH_SCALINGS:
+        raise ValueError(f"build_default_table: mach_scaling must be one of {MACH_SCALINGS}, "
+                         f"got {mach_scaling!r}")
     cx_ref, cy_ref, xf_ref = (f(DEFAULT_ALPHA_DEG) for f in _reference_curves(source))
 
     # Sideslip: at 0 deg (chord 25 mm) cy and cx - cx0 are f(alpha) times the
@@ -300,8 +316,11 @@ def build_default_table(source: str = "exp") -> AeroTable:
     f = 1.0 + SIDESLIP0_GAIN * np.cos(np.radians(DEFAULT_ALPHA_DEG)) ** 2
     w = np.sin(np.radians(DEFAULT_SIDESLIP_DEG)) ** 2
     gain = f[:, None] + (1.0 - f[:, None]) * w[None, :]
-    # Mach: Prandtl-Glauert scaling of cy and cx - cx0 relative to Ma 0.6.
-    k = prandtl_glauert_ratio(DEFAULT_MACH)[:, None, None]
+    # Mach: none, or Prandtl-Glauert scaling of cy and cx - cx0 relative to Ma 0.6.
+    if mach_scaling == "none":
+        k = np.ones((DEFAULT_MACH.size, 1, 1))
+    else:
+        k = prandtl_glauert_ratio(DEFAULT_MACH)[:, None, None]
     scale = k * gain[None, :, :]
     shape = (DEFAULT_MACH.size, DEFAULT_ALPHA_DEG.size, DEFAULT_SIDESLIP_DEG.size)
     return AeroTable(
@@ -311,5 +330,6 @@ def build_default_table(source: str = "exp") -> AeroTable:
         cx=CX0 + scale * (cx_ref - CX0)[None, :, None],
         cy=scale * cy_ref[None, :, None],
         xf_c=np.broadcast_to(xf_ref[None, :, None], shape).copy(),
-        source="default" if source == "exp" else "default-num",
+        source=("default" if source == "exp" else "default-num")
+        + ("" if mach_scaling == "none" else "-" + mach_scaling),
     )

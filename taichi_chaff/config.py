@@ -72,6 +72,7 @@ class Attitude(_Strict):
     pitch_deg: tuple[float, float] = (-90.0, 90.0)
     yaw_deg: tuple[float, float] = (-90.0, 90.0)
     roll_deg: tuple[float, float] = (-90.0, 90.0)
+    frame: Literal["ground", "tube"] = "tube"  # axes the angles are taken in (docs/model.md)
 
     @field_validator("pitch_deg", "yaw_deg", "roll_deg")
     @classmethod
@@ -100,6 +101,8 @@ class Launcher(_Strict):
 class Aero(_Strict):
     enabled: bool = True
     table: str | None = None  # CSV in the schema of docs/aero_table.md; None = shipped default
+    # Mach dependence of the constructed default table (docs/aero_table.md)
+    mach_scaling: Literal["none", "prandtl_glauert"] = "none"
     cp_arm: Literal["physical", "reversed"] = "physical"
     damping: Literal["strip", "none"] = "strip"
     damping_scale: Annotated[float, Field(gt=0, le=1e4)] = 1.0  # multiplies eq. (19)
@@ -110,6 +113,13 @@ class Aero(_Strict):
         if v is not None and not os.path.isfile(v):
             raise ValueError(f"file not found: {v}")
         return v
+
+    @model_validator(mode="after")
+    def _scaling_of_default(self):
+        if self.table is not None and self.mach_scaling != "none":
+            raise ValueError("mach_scaling applies to the constructed default table only; "
+                             "a table file carries its own Mach dependence")
+        return self
 
 
 class Interference(_Strict):

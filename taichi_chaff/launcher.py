@@ -44,6 +44,20 @@ def triad_from_angles(pitch, yaw, roll) -> np.ndarray:
     return np.stack([nl, nd, nh], axis=-1)
 
 
+def tube_rotation(direction) -> Rotation:
+    """The shortest rotation taking the ground's y axis onto the launch direction.
+
+    For the upward tube of sec. 5.2 it is the identity; a tube along -y is turned
+    half a revolution about x, so that the carrier's x axis stays x either way.
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    axis = np.cross([0.0, 1.0, 0.0], d)
+    s = np.linalg.norm(axis)
+    if s < 1e-12:
+        return Rotation.identity() if d[1] > 0 else Rotation.from_rotvec([np.pi, 0.0, 0.0])
+    return Rotation.from_rotvec(axis / s * np.arctan2(s, d[1]))
+
+
 def carrier_speed(sc: Scenario) -> float:
     if sc.carrier.speed_m_s is not None:
         return sc.carrier.speed_m_s
@@ -60,7 +74,10 @@ def initial_cloud(sc: Scenario) -> CloudState:
         ang = [np.radians(rng.uniform(*r, size=n)) for r in (att.pitch_deg, att.yaw_deg, att.roll_deg)]
     else:  # "fixed": the low end of each range
         ang = [np.full(n, np.radians(r[0])) for r in (att.pitch_deg, att.yaw_deg, att.roll_deg)]
-    quat = Rotation.from_matrix(triad_from_angles(*ang)).as_quat()
+    triad = triad_from_angles(*ang)
+    if att.frame == "tube":
+        triad = tube_rotation(la.direction).as_matrix() @ triad
+    quat = Rotation.from_matrix(triad).as_quat()
     speed = la.speed_m_s + la.speed_dispersion_m_s * rng.standard_normal(n)
     direction = np.asarray(la.direction)
     vel = carrier_speed(sc) * np.asarray(sc.carrier.direction) + speed[:, None] * direction

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .aero import UniformTable, load_table
+from .aero import UniformTable, scenario_table
 from .atmosphere import isa
 from .config import Scenario
 from .damping import rate_parameter, rate_table
@@ -27,7 +27,7 @@ def _dot(u, v):
 class ReferenceStep:
     def __init__(self, sc: Scenario):
         self.sc = sc
-        self.table: UniformTable = load_table(sc.aero.table).device_table()
+        self.table: UniformTable = scenario_table(sc.aero).device_table()
         self.rates_table = rate_table(sc.chaff.side_a_m, sc.chaff.side_b_m)
         atm = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k)
         self.rho, self.sound = atm.density_kg_m3, atm.sound_speed_m_s

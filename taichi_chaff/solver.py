@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 from . import runtime
-from .aero import load_table
+from .aero import scenario_table
 from .atmosphere import isa
 from .config import Scenario
 from .damping import rate_table
@@ -38,7 +38,7 @@ class Simulation:
         self.arch = runtime.init(arch, sc.numerics.precision, threads)
         from .kernels.dynamics import ChaffFields, Params  # after init: see runtime
         self.np_dtype = np.float64 if sc.numerics.precision == "f64" else np.float32
-        table = load_table(sc.aero.table).device_table()
+        table = scenario_table(sc.aero).device_table()
         damp = rate_table(sc.chaff.side_a_m, sc.chaff.side_b_m)
         dt = runtime.dtype(sc.numerics.precision)
         self.fields = runtime.reuse(

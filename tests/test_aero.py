@@ -6,6 +6,7 @@ from importlib.resources import files
 
 import numpy as np
 import pytest
+from conftest import scenario
 
 from taichi_chaff.aero import (
     COLUMNS,
@@ -16,6 +17,7 @@ from taichi_chaff.aero import (
     default_table_path,
     load_table,
     prandtl_glauert_ratio,
+    scenario_table,
     write_table,
 )
 
@@ -123,17 +125,30 @@ def test_continuity_at_reference_mach(default):
         assert np.abs(np.diff(c[i], axis=0)).max() <= 0.15
 
 
+def test_default_is_mach_independent(default):
+    """aero.mach_scaling = none: Table 1's Ma 0.6 coefficients at every Mach number."""
+    for c in (default.cx, default.cy, default.xf_c):
+        np.testing.assert_array_equal(c, np.broadcast_to(c[:1], c.shape))
+
+
 def test_mach_scaling_is_prandtl_glauert(default):
-    i6 = np.flatnonzero(default.mach == 0.6)[0]
-    k = prandtl_glauert_ratio(default.mach)[:, None, None]
-    np.testing.assert_allclose(default.cy, k * default.cy[i6], rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(default.cx - CX0, k * (default.cx[i6] - CX0), rtol=1e-12, atol=1e-15)
-    np.testing.assert_array_equal(default.xf_c, np.broadcast_to(default.xf_c[i6], default.xf_c.shape))
+    pg = build_default_table(mach_scaling="prandtl_glauert")
+    i6 = np.flatnonzero(pg.mach == 0.6)[0]
+    k = prandtl_glauert_ratio(pg.mach)[:, None, None]
+    np.testing.assert_allclose(pg.cy, k * default.cy, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(pg.cx - CX0, k * (default.cx - CX0), rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(pg.xf_c, default.xf_c)
+    np.testing.assert_array_equal(pg.cy[i6], default.cy[i6])
     assert prandtl_glauert_ratio(0.6) == pytest.approx(1.0)
     assert prandtl_glauert_ratio(1.2) == prandtl_glauert_ratio(0.8) == pytest.approx(0.8 / 0.6)
-    # so the shape at every Mach number is the continuous Ma 0.6 shape
-    for c in (default.cy / k, (default.cx - CX0) / k):
-        assert np.abs(np.diff(c, axis=1)).max() <= 0.15
+
+
+def test_scenario_table_picks_the_mach_scaling():
+    shipped = scenario_table(scenario().aero)
+    pg = scenario_table(scenario("aero.mach_scaling=prandtl_glauert").aero)
+    _, cy0, _ = shipped.lookup(0.8, 30.0, 90.0)
+    _, cy1, _ = pg.lookup(0.8, 30.0, 90.0)
+    assert cy1 / cy0 == pytest.approx(float(prandtl_glauert_ratio(0.8)), rel=1e-9)
 
 
 def test_physical_ranges(default):
@@ -298,3 +313,5 @@ def test_empty_file(tmp_path):
 def test_build_source_checked():
     with pytest.raises(ValueError):
         build_default_table("cfd")
+    with pytest.raises(ValueError):
+        build_default_table(mach_scaling="karman_tsien")

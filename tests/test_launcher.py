@@ -127,6 +127,29 @@ def test_stack_along_launch_direction():
     np.testing.assert_allclose(np.diff(s), 2.0e-3, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("direction", [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 2.0, -2.0],
+                                       [0.0, 1.0, 0.0]])
+def test_tube_frame_turns_the_attitudes_with_the_tube(direction):
+    """frame = tube: the ground-frame triads of the same angles, turned by the shortest
+    rotation taking y onto the tube axis; zero angles put nd along the tube."""
+    d = np.asarray(direction) / np.linalg.norm(direction)
+    common = ("chaff.count=500", f"launcher.direction={direction}")
+    tube = initial_cloud(scenario(*common)).triad()
+    ground = initial_cloud(scenario(*common, "launcher.attitude.frame=ground")).triad()
+    axis = np.cross([0.0, 1.0, 0.0], d)
+    if np.linalg.norm(axis) < 1e-12:  # along +-y: identity, or half a turn about x
+        turn = np.diag([1.0, 1.0, 1.0] if d[1] > 0 else [1.0, -1.0, -1.0])
+    else:  # Rodrigues: angle acos(d_y) about y x d
+        k = axis / np.linalg.norm(axis)
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        turn = np.eye(3) + np.linalg.norm(axis) * K + (1 - d[1]) * K @ K
+    np.testing.assert_allclose(tube, turn @ ground, rtol=0, atol=1e-12)
+    zero = initial_cloud(scenario(*common, "launcher.attitude.distribution=fixed",
+                                  "launcher.attitude.pitch_deg=[0, 0]", "launcher.attitude.yaw_deg=[0, 0]",
+                                  "launcher.attitude.roll_deg=[0, 0]")).triad()
+    np.testing.assert_allclose(zero[:, :, 1], np.broadcast_to(d, (500, 3)), rtol=0, atol=1e-12)
+
+
 def test_launch_speed_statistics_and_carrier_velocity():
     n = 20000
     alt, dT, mach = 3000.0, 10.0, 0.65

@@ -9,6 +9,7 @@ magnitude for velocity, spin and triad (measured up to 2.4e-6 after 20 steps)
 and 1e-6 of the largest coordinate for positions (measured 3e-7).
 """
 
+import math
 import numpy as np
 import pytest
 from conftest import GRAVITY, isolated, max_rel_err, random_state
@@ -149,11 +150,13 @@ def test_special_attitudes_in_kernel():
         assert np.linalg.norm(lateral) < 1e-9 * (np.linalg.norm(aero) + 9.80665), k
         assert np.array_equal(got.omega[k], np.zeros(3)), k
         assert np.max(np.abs(got.triad()[k] - st.triad()[k])) < 1e-15, k
-    # Broadside drag is large (cx ~ 1.08 at 40 m/s), edge-on drag small (cx ~ 0.01).
+    # Broadside drag is the normal coefficient held from 80 deg, cn80 = cy80 cos 80 +
+    # cx80 sin 80 = 1.340 (Table 1, Exp.; docs/aero_table.md); edge-on drag is cx0 ~ 0.01.
     drag = [np.linalg.norm((got.vel[k] - st.vel[k]) / dt - GRAVITY) for k in (N - 5, N - 4)]
     q = [0.5 * 1.225 * np.sum(air[k] ** 2) * 0.025 * 0.030 / sc.chaff.mass_kg
          for k in (N - 5, N - 4)]
-    assert 0.9 < drag[0] / q[0] < 1.3 and drag[1] / q[1] < 0.05
+    cn80 = 0.222 * math.cos(math.radians(80.0)) + 1.322 * math.sin(math.radians(80.0))
+    assert drag[0] / q[0] == pytest.approx(cn80, rel=1e-3) and drag[1] / q[1] < 0.05
     for k in (N - 2, N - 1):  # zero airspeed
         np.testing.assert_allclose(got.vel[k], st.vel[k] + dt * GRAVITY, rtol=0,
                                    atol=1e-6 * dt * 9.80665)

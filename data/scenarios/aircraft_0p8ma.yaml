@@ -18,9 +18,12 @@ launcher:
   position_m: [0.0, 0.0, 0.0]
   direction: [0.0, 0.0, 1.0]
   speed_m_s: 25.0
-  speed_dispersion_m_s: 0.0  # the paper gives one launch speed
+  speed_dispersion_m_s: 1.0  # not given in the paper; scatters a line of gliders (docs/validation.md)
   stack_spacing_m: 2.0e-4  # 0.1 mm foils, 0.1 mm apart (docs/validation.md)
+  attitude:
+    frame: tube  # angles taken about the tube axis, as for the sled's upright tube
 aero:
+  mach_scaling: none  # Table 1's Ma 0.6 coefficients at any Mach (docs/validation.md)
   cp_arm: reversed  # edge-on stable: reproduces the paper's clouds (docs/validation.md)
   damping_scale: 3000.0  # stands in for the flow's pitch damping (docs/validation.md)
 interference:  # sec. 3.2, the rules of docs/model.md (calibration: docs/validation.md)

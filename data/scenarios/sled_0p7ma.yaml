@@ -20,10 +20,11 @@ launcher:
   position_m: [0.0, 1.5, 0.0]
   direction: [0.0, 1.0, 0.0]
   speed_m_s: 25.0
-  speed_dispersion_m_s: 0.0  # the paper gives one launch speed
+  speed_dispersion_m_s: 1.0  # not given in the paper; scatters a line of gliders (docs/validation.md)
   stack_spacing_m: 2.0e-4  # 0.1 mm foils, 0.1 mm apart (docs/validation.md)
   attitude:
     distribution: uniform
+    frame: tube  # the upright tube: the same as the ground axes of eqs. (3)-(5)
     pitch_deg: [-90.0, 90.0]
     yaw_deg: [-90.0, 90.0]
     roll_deg: [-90.0, 90.0]
@@ -32,6 +33,7 @@ launcher:
 aero:
   enabled: true
   table: null
+  mach_scaling: none  # Table 1's Ma 0.6 coefficients at any Mach (docs/validation.md)
   cp_arm: reversed  # edge-on stable: reproduces the paper's clouds (docs/validation.md)
   damping_scale: 3000.0  # stands in for the flow's pitch damping (docs/validation.md)
   damping: strip
