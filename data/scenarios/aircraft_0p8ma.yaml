@@ -32,7 +32,7 @@ interference:  # sec. 3.2, the rules of docs/model.md (calibration: docs/validat
   overlap_reference: full_disc
   distance_branch: smooth
   every_step_until_s: 0.05  # every step while the stack separates (docs/validation.md)
-  every_steps: 8  # then every 0.4 ms: extents within 0.3 % of refreshing every step
+  every_steps: 8  # then every 0.4 ms: extents within 0.5 % of refreshing every step
 rotation:
   model: scalar_j
   substeps: 1
