@@ -7,7 +7,7 @@ taichi_chaff.aero.build_default_table and documented in docs/aero_table.md.
 import argparse
 import pathlib
 
-from taichi_chaff.aero import build_default_table, write_table
+from taichi_chaff.aero import MACH_SCALINGS, build_default_table, write_table
 
 REPO_DEFAULT = pathlib.Path(__file__).resolve().parents[1] / "data" / "aero" / "default.csv"
 
@@ -16,7 +16,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--source", choices=("exp", "num"), default="exp",
                         help="Table 1 column to build from (default: exp, the wind-tunnel data)")
-    parser.add_argument("--mach-scaling", choices=("none", "prandtl_glauert"), default="none",
+    parser.add_argument("--mach-scaling", choices=MACH_SCALINGS, default="none",
                         help="Mach dependence (default: none, as the shipped table)")
     parser.add_argument("--output", type=pathlib.Path, default=REPO_DEFAULT,
                         help="output CSV (default: data/aero/default.csv)")
