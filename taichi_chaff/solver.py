@@ -90,7 +90,8 @@ class Simulation:
                           k_lift=cfg.lift_ratio, min_factor=cfg.min_factor,
                           wind=ti.types.vector(3, float)(sc.atmosphere.wind_m_s))
         branch = BRANCH_PRINTED if cfg.distance_branch == "printed" else BRANCH_SMOOTH
-        combine = {"sum": COMBINE_SUM, "product": COMBINE_PRODUCT}.get(cfg.combine, COMBINE_STRONGEST)
+        combine = {"strongest": COMBINE_STRONGEST, "sum": COMBINE_SUM,
+                   "product": COMBINE_PRODUCT}[cfg.combine]
 
         def stage():
             self.grid.build(self.fields.pos, cutoff)
