@@ -101,9 +101,9 @@ class ChaffFields:
     def __init__(self, rt, n: int, coef_shape, damp_shape):
         self.rt, self.n = rt, n
         dtype = rt.float
-        # Scalars of one simulation, as an argument pack: written once, then passed by
-        # reference (a struct argument is copied member by member at every launch, 0.56 ms
-        # here; docs/performance.md, "Kernel launches").
+        # Scalars of one simulation, in a 0-d struct field written once (``params``), which
+        # each chaff copies into registers: an argument is packed anew at every launch,
+        # 0.07-0.56 ms here (docs/performance.md, "Kernel launches").
         members = dict(
             dt=float, nsub=ti.i32, rho=float, sound=float, wind=rt.vec3, gravity=rt.vec3,
             mass=float, side_a=float, side_b=float, inertia=rt.vec3, cp_sign=float,
@@ -111,7 +111,8 @@ class ChaffFields:
             rtol=float, dt_max=float, dt_min=float, rate_length=float,
             added_mass=float, cr=float, half_diag=float, nu=float, spin_friction=float,
             stream_damping=float)
-        self.Params = ti.types.argpack(**{k: dtype if v is float else v for k, v in members.items()})
+        self.Params = ti.types.struct(**{k: dtype if v is float else v for k, v in members.items()})
+        self.params = self.Params.field(shape=())
         self.pos = ti.Vector.field(3, dtype, shape=n)
         self.vel = ti.Vector.field(3, dtype, shape=n)
         self.quat = ti.Vector.field(4, dtype, shape=n)
@@ -411,54 +412,62 @@ class ChaffFields:
                 g = 1
         return x, v, w, g
 
+    @ti.func
+    def advance_all(self, nsteps, aero_on: ti.template(), damping_on: ti.template(),
+                    euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
+                    plate: ti.template()):
+        """Advance every airborne chaff by nsteps steps of dt or, adaptive, over the span
+        nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md). A top-level loop
+        of the kernel that calls it."""
+        ti.loop_config(block_dim=32)  # small blocks: a 1000-chaff cloud still fills every core
+        for i in self.pos:
+            p = self.params[None]
+            x, v, q, w = self.pos[i], self.vel[i], self.quat[i], self.omega[i]
+            g = self.grounded[i]
+            if ti.static(adaptive):
+                span = nsteps * p.dt
+                h, t = self.h[i], 0.0
+                n_acc, n_rej = 0, 0
+                fac_max = FAC_MAX
+                while g == 0 and t < span:
+                    rest = span - t
+                    hh = h
+                    if h >= rest:
+                        hh = rest
+                    elif 2.0 * h > rest:  # two equal steps rather than a sliver
+                        hh = 0.5 * rest
+                    x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, hh, aero_on,
+                                                           damping_on, euler, adaptive, plate)
+                    fac = SAFETY / ti.sqrt(ti.max(err, 1e-12))  # error ~ h^2 (order 1 estimate)
+                    if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
+                        x, v, q, w = x1, v1, q1, w1
+                        t = span if hh == rest else t + hh
+                        x, v, w, g = self.land(p, x, v, w, g, ground_on)
+                        h = ti.min(hh * ti.min(ti.max(fac, FAC_MIN), fac_max), p.dt_max)
+                        fac_max = FAC_MAX
+                        n_acc += 1
+                    else:
+                        h = ti.max(hh * ti.max(fac, FAC_MIN), p.dt_min)
+                        fac_max = 1.0  # no growth right after a rejection (HNW I, II.4)
+                        n_rej += 1
+                self.h[i] = h
+                self.accepted[i] += n_acc
+                self.rejected[i] += n_rej
+            else:
+                for _ in range(nsteps):
+                    if g == 0:
+                        x, v, q, w, err = self.advance_one(p, i, x, v, q, w, p.dt, aero_on,
+                                                           damping_on, euler, adaptive, plate)
+                        x, v, w, g = self.land(p, x, v, w, g, ground_on)
+            self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
+            self.normal[i] = quat_to_mat(q)[:, 1]
+            self.grounded[i] = g
+
     def _step_kernel(self):
         @ti.kernel
-        def step(p: self.Params, nsteps: ti.i32, aero_on: ti.template(), damping_on: ti.template(),
+        def step(nsteps: ti.i32, aero_on: ti.template(), damping_on: ti.template(),
                  euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
                  plate: ti.template()):
-            """Advance every airborne chaff by nsteps steps of dt or, adaptive, over the
-            span nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md)."""
-            ti.loop_config(block_dim=32)  # small blocks: a 1000-chaff cloud still fills every core
-            for i in self.pos:
-                x, v, q, w = self.pos[i], self.vel[i], self.quat[i], self.omega[i]
-                g = self.grounded[i]
-                if ti.static(adaptive):
-                    span = nsteps * p.dt
-                    h, t = self.h[i], 0.0
-                    n_acc, n_rej = 0, 0
-                    fac_max = FAC_MAX
-                    while g == 0 and t < span:
-                        rest = span - t
-                        hh = h
-                        if h >= rest:
-                            hh = rest
-                        elif 2.0 * h > rest:  # two equal steps rather than a sliver
-                            hh = 0.5 * rest
-                        x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, hh, aero_on,
-                                                               damping_on, euler, adaptive, plate)
-                        fac = SAFETY / ti.sqrt(ti.max(err, 1e-12))  # error ~ h^2 (order 1 estimate)
-                        if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
-                            x, v, q, w = x1, v1, q1, w1
-                            t = span if hh == rest else t + hh
-                            x, v, w, g = self.land(p, x, v, w, g, ground_on)
-                            h = ti.min(hh * ti.min(ti.max(fac, FAC_MIN), fac_max), p.dt_max)
-                            fac_max = FAC_MAX
-                            n_acc += 1
-                        else:
-                            h = ti.max(hh * ti.max(fac, FAC_MIN), p.dt_min)
-                            fac_max = 1.0  # no growth right after a rejection (HNW I, II.4)
-                            n_rej += 1
-                    self.h[i] = h
-                    self.accepted[i] += n_acc
-                    self.rejected[i] += n_rej
-                else:
-                    for _ in range(nsteps):
-                        if g == 0:
-                            x, v, q, w, err = self.advance_one(p, i, x, v, q, w, p.dt, aero_on,
-                                                               damping_on, euler, adaptive, plate)
-                            x, v, w, g = self.land(p, x, v, w, g, ground_on)
-                self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
-                self.normal[i] = quat_to_mat(q)[:, 1]
-                self.grounded[i] = g
+            self.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)
 
         return step

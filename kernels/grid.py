@@ -73,9 +73,10 @@ class HashGrid:
         width = 1 if nspans == 3 else 3
         return self.start[b], self.start[b + width]
 
-    @ti.kernel
-    def _build(self, pos: ti.template(), inv_cell: float):
-        # Top-level loops run one after another: count, prefix sum, scatter, sort.
+    @ti.func
+    def fill(self, pos: ti.template(), inv_cell):
+        """The build's loops, one after another: count, prefix sum, scatter, sort. Called
+        at the top level of a kernel (``_build``, or one that goes on to query the grid)."""
         ti.loop_config(serialize=ti.static(self.serial))
         for b in range(self.table_size):
             self.count[b] = 0
@@ -109,6 +110,10 @@ class HashGrid:
                 self.entries[j + 1] = key
             for e in range(lo, hi):
                 self.sorted_pos[e] = pos[self.entries[e]]
+
+    @ti.kernel
+    def _build(self, pos: ti.template(), inv_cell: float):
+        self.fill(pos, inv_cell)
 
     def build(self, pos, cell_size: float) -> None:
         self._build(pos, 1.0 / cell_size)

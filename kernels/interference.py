@@ -88,25 +88,33 @@ def overlap_area(d, nv, nd_j, nd_k, radius):
     return s
 
 
-def build(rt):
-    """The parameter pack and the kernel of the interference factors, typed by the
-    runtime rt; one per runtime (``rt.once("interference", build)``). An argument pack,
-    written once and passed by reference: a struct is copied at every launch
-    (docs/performance.md, "Kernel launches")."""
-    Params = ti.types.argpack(radius=rt.float, cutoff=rt.float, s_ref=rt.float, k_lift=rt.float,
-                              min_factor=rt.float, wind=rt.vec3)
+@ti.data_oriented
+class InterferenceStage:
+    """The interference factors of the chaffs of ``chaff`` (kernels.dynamics.ChaffFields),
+    found on ``grid`` (cell = cutoff), alone (``refresh``) or with the step after them in
+    one launch (``refresh_step``). The parameters are a 0-d struct field written once
+    (``params``): an argument is packed anew at every launch (docs/performance.md,
+    "Kernel launches")."""
 
-    @ti.kernel
-    def interference_factors(chaff: ti.template(), grid: ti.template(), p: Params,
-                             branch: ti.template(), combine: ti.template()):
-        """Write chaff.ax, chaff.ay from the grid built on chaff.pos (cell = cutoff)."""
-        inv_cell = 1.0 / p.cutoff
-        q_cut = p.cutoff / p.radius
-        full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
-        apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
-        cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
+    def __init__(self, rt, chaff, grid):
+        self.chaff, self.grid = chaff, grid
+        self.Params = ti.types.struct(radius=rt.float, cutoff=rt.float, s_ref=rt.float,
+                                      k_lift=rt.float, min_factor=rt.float, wind=rt.vec3)
+        self.params = self.Params.field(shape=())
+
+    @ti.func
+    def factors(self, branch: ti.template(), combine: ti.template()):
+        """Write chaff.ax, chaff.ay from the grid built on chaff.pos: a top-level loop of
+        the kernel that calls it."""
+        chaff, grid = self.chaff, self.grid
         ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
         for j in chaff.pos:
+            p = self.params[None]
+            inv_cell = 1.0 / p.cutoff
+            q_cut = p.cutoff / p.radius
+            full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
+            apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
+            cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
             ax = 1.0
             vr = chaff.vel[j] - p.wind
             if chaff.grounded[j] == 0 and vr.norm() > TINY:
@@ -169,4 +177,17 @@ def build(rt):
             chaff.ax[j] = ax
             chaff.ay[j] = p.k_lift * ax
 
-    return Params, interference_factors
+    @ti.kernel
+    def refresh(self, inv_cell: float, branch: ti.template(), combine: ti.template()):
+        self.grid.fill(self.chaff.pos, inv_cell)
+        self.factors(branch, combine)
+
+    @ti.kernel
+    def refresh_step(self, inv_cell: float, branch: ti.template(), combine: ti.template(),
+                     nsteps: ti.i32, aero_on: ti.template(), damping_on: ti.template(),
+                     euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
+                     plate: ti.template()):
+        """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
+        self.grid.fill(self.chaff.pos, inv_cell)
+        self.factors(branch, combine)
+        self.chaff.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)

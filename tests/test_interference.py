@@ -296,7 +296,7 @@ def sims():
 
 def kernel_factors(sim, st):
     sim.set_state(st)
-    sim.pre_step[0]()
+    sim.refresh()
     return sim.fields.ax.to_numpy(), sim.fields.ay.to_numpy()
 
 
@@ -384,7 +384,7 @@ def test_factors_follow_the_cloud_after_steps(sims):
     sim.advance(5)
     now = sim.state()
     assert np.max(np.abs(now.triad()[:, :, 1] - st.triad()[:, :, 1])) > 0.05  # really turned
-    sim.pre_step[0]()
+    sim.refresh()
     ref, _ = oracle(now, sim.scenario)
     np.testing.assert_allclose(sim.fields.ax.to_numpy(), ref, rtol=0, atol=1e-6)
 
@@ -398,13 +398,13 @@ def test_refresh_schedule_every_step_then_every_k(sims):
     sim.set_state(random_cloud(17))
     sim.steps = 0
     seen = []
-    stage = sim.pre_step[0]
-    sim.pre_step[0] = lambda: (seen.append(sim.steps), stage())
+    fused = sim._refresh_step
+    sim._refresh_step = lambda k: (seen.append(sim.steps), fused(k))
     try:
         sim.advance(60)
         sim.advance(40)  # across calls, the schedule goes on
     finally:
-        sim.pre_step[0] = stage
+        sim._refresh_step = fused
     assert seen == list(range(20)) + list(range(24, 100, 8))
 
 
@@ -433,7 +433,7 @@ st = CloudState(**{k: z[k] for k in ("pos", "vel", "quat", "omega", "grounded")}
 sc = load_scenario(None, [f"chaff.count={len(st.pos)}", *overrides])
 sim = Simulation(sc, threads=threads)
 sim.set_state(st)
-sim.pre_step[0]()
+sim.refresh()
 np.save(out, np.stack([sim.fields.ax.to_numpy(), sim.fields.ay.to_numpy()]))
 print(json.dumps({"threads": ti.lang.impl.current_cfg().cpu_max_num_threads}))
 """
@@ -479,7 +479,7 @@ def test_f64_run_matches_bruteforce_to_roundoff(tmp_path):
 
 def test_switched_off_factors_stay_one(sims):
     sim = sims.get("interference.enabled=false")
-    assert sim.grid is None and sim.pre_step == []
+    assert sim.grid is None and sim.wakes is None and not sim.interference
     sim.set_state(random_cloud(15))
     sim.advance(2)
     np.testing.assert_array_equal(sim.fields.ax.to_numpy(), 1.0)

@@ -1,13 +1,11 @@
 """Host driver of the Taichi step: builds the fields and the per-step parameters.
 
-Stages of a step (docs/architecture.md, "The step"): ``pre_step`` stages (for example the
-interference factors of sec. 3.2, which write ``fields.ax`` and ``fields.ay``),
-then the dynamics kernel.
+Stages of a step (docs/architecture.md, "The step"): when due, the interference factors
+of sec. 3.2 (which write ``fields.ax`` and ``fields.ay``), then the dynamics kernel; a
+refresh and the step after it are one kernel launch.
 """
 
 from __future__ import annotations
-
-from typing import Callable
 
 import numpy as np
 
@@ -21,7 +19,7 @@ from taichi_chaff.kernels.interference import (
     COMBINE_STRONGEST,
     COMBINE_SUM,
 )
-from taichi_chaff.kernels.interference import build as interference_kernel
+from taichi_chaff.kernels.interference import InterferenceStage
 from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_table, stream_rate_table
@@ -85,7 +83,7 @@ class Simulation:
         interference = sc.interference.enabled and sc.aero.enabled
         grid_size = table_size(sc.interference, sc.chaff.count) if interference else None
         key = (sc.chaff.count, table.values.shape[:3], damp.shape[:2], grid_size)
-        self.fields, self.grid = rt.lend(self, key, lambda: self._make_fields(key))
+        self.fields, self.grid, self.wakes = rt.lend(self, key, lambda: self._make_fields(key))
         self.fields.ax.fill(1.0)
         self.fields.ay.fill(1.0)
         self.fields.coef.from_numpy(table.values.astype(self.np_dtype))
@@ -96,7 +94,7 @@ class Simulation:
         vec3 = rt.vec3
         plate = sc.aero.model == "quasi_steady"
         m_a = added_mass(atm.density_kg_m3, sc.chaff.side_a_m, sc.chaff.side_b_m)[0]
-        self.params = self.fields.Params(
+        self.fields.params[None] = self.fields.Params(
             dt=sc.time.dt_s, nsub=sc.rotation.substeps, rho=atm.density_kg_m3,
             sound=atm.sound_speed_m_s, wind=vec3(sc.atmosphere.wind_m_s),
             gravity=vec3(0.0, -G0, 0.0), mass=m, side_a=sc.chaff.side_a_m,
@@ -117,24 +115,27 @@ class Simulation:
         self.flags = (sc.aero.enabled, sc.aero.enabled and sc.aero.damping == "strip",
                       sc.rotation.model == "euler", sc.ground.enabled, sc.time.rtol is not None,
                       plate and sc.aero.enabled)
-        self.pre_step: list[Callable[[], None]] = []
-        # Pre-step stages run every step before `dense_steps`, then every `every` steps.
+        # The factors are refreshed every step before `dense_steps`, then every `every` steps.
         self.every = sc.interference.every_steps
         self.dense_steps = int(np.ceil(sc.interference.every_step_until_s / sc.time.dt_s - 1e-9))
+        self.interference = interference
         if interference:
-            self._add_interference()
+            self._set_interference()
         self.time = 0.0
         self.steps = 0
 
     def _make_fields(self, key):
         n, coef_shape, damp_shape, grid_size = key
-        grid = HashGrid(n, grid_size, self.rt.float) if grid_size else None
-        return ChaffFields(self.rt, n, coef_shape, damp_shape), grid
+        fields = ChaffFields(self.rt, n, coef_shape, damp_shape)
+        if not grid_size:
+            return fields, None, None
+        grid = HashGrid(n, grid_size, self.rt.float)
+        return fields, grid, InterferenceStage(self.rt, fields, grid)
 
     def close(self) -> None:
         """Give the device fields back to the runtime's pool; the simulation is unusable after."""
         self.rt.give_back(self)
-        self.fields = self.grid = None
+        self.fields = self.grid = self.wakes = None
 
     def __enter__(self):
         return self
@@ -142,25 +143,26 @@ class Simulation:
     def __exit__(self, *exc):
         self.close()
 
-    def _add_interference(self) -> None:
+    def _set_interference(self) -> None:
         cfg, sc = self.scenario.interference, self.scenario
         radius = equivalent_radius(sc.chaff.side_a_m, sc.chaff.side_b_m)
         cutoff = cfg.cutoff_radii * radius
-        Params, factors = self.rt.once("interference", interference_kernel)
-        iparams = Params(radius=radius, cutoff=cutoff, s_ref=reference_area(cfg, radius),
-                         k_lift=cfg.lift_ratio, min_factor=cfg.min_factor,
-                         wind=self.rt.vec3(sc.atmosphere.wind_m_s))
+        w = self.wakes
+        w.params[None] = w.Params(radius=radius, cutoff=cutoff, s_ref=reference_area(cfg, radius),
+                                  k_lift=cfg.lift_ratio, min_factor=cfg.min_factor,
+                                  wind=self.rt.vec3(sc.atmosphere.wind_m_s))
         branch = BRANCH_PRINTED if cfg.distance_branch == "printed" else BRANCH_SMOOTH
         combine = {"strongest": COMBINE_STRONGEST, "sum": COMBINE_SUM,
                    "product": COMBINE_PRODUCT}[cfg.combine]
+        self.wake_args = (1.0 / cutoff, branch, combine)  # the grid's cell is the cutoff
 
-        fields, grid = self.fields, self.grid  # not self: no reference cycle
+    def refresh(self) -> None:
+        """Refresh the interference factors now, from the current state."""
+        if self.interference:
+            self.wakes.refresh(*self.wake_args)
 
-        def stage():
-            grid.build(fields.pos, cutoff)
-            factors(fields, grid, iparams, branch, combine)
-
-        self.pre_step.append(stage)
+    def _refresh_step(self, k: int) -> None:
+        self.wakes.refresh_step(*self.wake_args, k, *self.flags)
 
     def set_state(self, st: CloudState) -> None:
         f, d = self.fields, self.np_dtype
@@ -189,14 +191,15 @@ class Simulation:
         between two pre-step stages in steps of its own."""
         done = 0
         while done < nsteps:
-            k = nsteps - done
-            if self.pre_step:
+            k, refresh = nsteps - done, False
+            if self.interference:
                 dense = self.steps < self.dense_steps
                 k = 1 if dense else min(k, self.every - self.steps % self.every)
-                if dense or self.steps % self.every == 0:
-                    for stage in self.pre_step:
-                        stage()
-            self.fields.step(self.params, k, *self.flags)
+                refresh = dense or self.steps % self.every == 0
+            if refresh:
+                self._refresh_step(k)
+            else:
+                self.fields.step(k, *self.flags)
             done += k
             self.steps += k
         self.time = self.steps * self.scenario.time.dt_s
