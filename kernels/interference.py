@@ -34,35 +34,29 @@ def distance_factor(q, q_cut, branch: ti.template()):
 
 
 @ti.func
-def ellipse_radius(nd, nv, n, radius):
-    """Eq. (34): radius along n of a disc of normal nd projected along nv."""
-    axis = nd.cross(nv)
-    an = axis.norm()
-    cphi = 1.0
-    if an > TINY:
-        cphi = axis.dot(n) / an
-    s = nd.dot(nv)
-    return radius * ti.sqrt(cphi * cphi + s * s * (1.0 - cphi * cphi))
+def ellipse_radius(nd, nv, m, radius):
+    """Eq. (34): radius along n of a disc of normal nd projected along nv, with m = nv x n.
+    With the axis a = nd x nv, |a|^2 = 1 - (nd.nv)^2 and a.n = nd.m, eq. (34)'s
+    R sqrt(cos^2 phi + (nd.nv)^2 sin^2 phi), cos phi = a.n / |a|, is
+    R sqrt((nd.nv)^2 + (nd.m)^2): no division, no norm (docs/model.md, "Interference")."""
+    a, b = nd.dot(nv), nd.dot(m)
+    return radius * ti.sqrt(a * a + b * b)
 
 
 @ti.func
 def overlap_area(d, nv, nd_j, nd_k, radius):
     """Overlap area s of eqs. (33)-(39) for k at offset d from j, flight along nv.
 
-    When the centre line is parallel to nv, n is taken in the plane of nv and nd_j
-    and lambda = 1: the limit that reproduces Table 3
-    (docs/model.md, "Checks against Tables 2 and 3").
+    The tilt of eq. (38), with t = nv x d = |perp| m of eq. (39), is |nd_k . m|. When the
+    centre line is parallel to nv, n is taken in the plane of nv and nd_j and lambda = 1:
+    the limit that reproduces Table 3 (docs/model.md, "Checks against Tables 2 and 3").
     """
-    along = d.dot(nv)
-    perp = d - along * nv  # (x_k - x_0) of eq. (33)
+    perp = d - d.dot(nv) * nv  # (x_k - x_0) of eq. (33)
     rp = perp.norm()
     n = ti.Vector([0.0, 0.0, 0.0])
     lam = 1.0
     if rp > 1e-9 * radius:
-        n = perp / rp
-        t = nv.cross(d)  # eq. (39)
-        st = ti.min(ti.abs(nd_k.dot(t)) / t.norm(), 1.0)
-        lam = ti.sqrt(1.0 - st * st)  # eq. (38): cos(arcsin(.))
+        n = perp * (1.0 / rp)
     else:
         inplane = nd_j - nd_j.dot(nv) * nv
         if inplane.norm() > TINY:
@@ -72,8 +66,12 @@ def overlap_area(d, nv, nd_j, nd_k, radius):
             if n.norm() < 0.5:
                 n = ti.Vector([0.0, 1.0, 0.0]) - nv[1] * nv
             n = n / n.norm()
-    r_j = ellipse_radius(nd_j, nv, n, radius)
-    r_k = ellipse_radius(nd_k, nv, n, radius)
+    m = nv.cross(n)
+    if rp > 1e-9 * radius:
+        st = ti.min(ti.abs(nd_k.dot(m)), 1.0)
+        lam = ti.sqrt(1.0 - st * st)  # eq. (38): cos(arcsin(.))
+    r_j = ellipse_radius(nd_j, nv, m, radius)
+    r_k = ellipse_radius(nd_k, nv, m, radius)
     l = r_k - rp + r_j  # eq. (35)
     s = 0.0
     if l > 0.0:
