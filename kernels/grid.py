@@ -58,19 +58,18 @@ class HashGrid:
         return ti.cast(ti.floor(x * inv_cell), ti.i32)
 
     @ti.func
-    def row_spans(self, c):
-        """Number of entry spans holding the row of cells c + (-1..1, 0, 0): one
-        when its three buckets are consecutive (no wrap), else three."""
-        b0 = self.hash(c - ti.Vector([1, 0, 0]))
-        b2 = self.hash(c + ti.Vector([1, 0, 0]))
-        return 1 if b2 == b0 + 2 else 3
+    def run_spans(self, c, nx):
+        """Number of entry spans holding the run of cells c + (0..nx-1, 0, 0), nx <= 3:
+        one when their buckets are consecutive (no wrap), else nx."""
+        b0 = self.hash(c)
+        b1 = self.hash(c + ti.Vector([nx - 1, 0, 0]))
+        return 1 if b1 == b0 + nx - 1 else nx
 
     @ti.func
-    def span(self, c, sp, nspans):
-        """Entry range [lo, hi) of span ``sp`` of the row around cell c."""
-        dx = sp - 1 if nspans == 3 else -1
-        b = self.hash(c + ti.Vector([dx, 0, 0]))
-        width = 1 if nspans == 3 else 3
+    def run_span(self, c, nx, sp, nspans):
+        """Entry range [lo, hi) of span ``sp`` of the run of nx cells from cell c."""
+        b = self.hash(c + ti.Vector([sp, 0, 0]))  # sp = 0 when the run is one span
+        width = nx if nspans == 1 else 1
         return self.start[b], self.start[b + width]
 
     @ti.func
@@ -123,7 +122,7 @@ class HashGrid:
                          out_idsum: ti.template()):
         """Per point: number of others within ``radius`` (<= cell size) and the sum
         of their ids. The query pattern every stage uses: points in entry order,
-        the 9 rows of 3 cells around each (``row_spans``), a distance test per entry."""
+        the 9 rows of 3 cells around each (``run_spans``), a distance test per entry."""
         r2 = radius * radius
         for e in range(self.n):
             x = self.sorted_pos[e]
@@ -132,9 +131,10 @@ class HashGrid:
             ids = ti.i64(0)
             for dy, dz in ti.ndrange((-1, 2), (-1, 2)):
                 c = ce + ti.Vector([0, dy, dz])
-                ns = self.row_spans(c)
+                c0 = c - ti.Vector([1, 0, 0])
+                ns = self.run_spans(c0, 3)
                 for sp in range(ns):
-                    lo, hi = self.span(c, sp, ns)
+                    lo, hi = self.run_span(c0, 3, sp, ns)
                     for f in range(lo, hi):  # branch-free: the test is unpredictable
                         hit = ((self.sorted_pos[f] - x).norm_sqr() < r2) & (f != e)
                         cnt += ti.select(hit, 1, 0)

@@ -10,9 +10,11 @@ Contributions are combined by the scenario's rule; ``a_y' = k a_x'`` (eq. 41).
 import taichi as ti
 
 from taichi_chaff.kernels.dynamics import TINY
+from taichi_chaff.kernels.trig import acos_unit
 
 BRANCH_SMOOTH, BRANCH_PRINTED = 0, 1
 COMBINE_STRONGEST, COMBINE_SUM, COMBINE_PRODUCT = 0, 1, 2
+BATCH = 32  # entries that passed the cheap tests, evaluated together
 
 
 @ti.func
@@ -80,7 +82,7 @@ def overlap_area(d, nv, nd_j, nd_k, radius):
         if r_j > TINY:
             l2 = 0.5 * l * radius / r_j  # eq. (36), l'' = l'/2
             if l2 < radius:
-                s = 2.0 * (radius * radius * ti.acos((radius - l2) / radius)
+                s = 2.0 * (radius * radius * acos_unit((radius - l2) / radius)
                            - ti.sqrt(2.0 * radius * l2 - l2 * l2) * (radius - l2))  # eq. (37)
         s *= lam
     return s
@@ -101,16 +103,53 @@ class InterferenceStage:
         self.params = self.Params.field(shape=())
 
     @ti.func
+    def add_wakes(self, p: ti.template(), acc, buf, nb, j, xj, nv, nd_j, branch: ti.template(),
+                  combine: ti.template()):
+        """acc (the strongest contribution so far, their sum, or the product of the 1 - c)
+        with the wakes of the grid entries buf[:nb], in order: the exact tests, eq. (40)'s
+        a_l and the overlap area."""
+        chaff, grid = self.chaff, self.grid
+        q_cut = p.cutoff / p.radius
+        full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
+        for b in range(nb):
+            if ti.static(combine == COMBINE_PRODUCT):
+                if acc == 0.0:  # a factor 0 ends it: nothing can change
+                    break
+            e = buf[b]
+            k = grid.entries[e]
+            d = grid.sorted_pos[e] - xj
+            r = d.norm()
+            if k != j and chaff.grounded[k] == 0 and r < p.cutoff:
+                a_l = distance_factor(r / p.radius, q_cut, branch)
+                # With `strongest`, skip (exactly) a neighbour that cannot beat the best so
+                # far even at full overlap (s <= pi R^2).
+                worth = True
+                if ti.static(combine == COMBINE_STRONGEST):
+                    worth = a_l * full_bound > acc
+                if worth:
+                    contrib = a_l * overlap_area(d, nv, nd_j, chaff.normal[k], p.radius) / p.s_ref
+                    if ti.static(combine == COMBINE_STRONGEST):
+                        acc = ti.max(acc, contrib)
+                    elif ti.static(combine == COMBINE_PRODUCT):
+                        acc *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)  # each wake passes 1 - c
+                    else:
+                        acc += contrib
+        return acc
+
+    @ti.func
     def factors(self, branch: ti.template(), combine: ti.template()):
         """Write chaff.ax, chaff.ay from the grid built on chaff.pos: a top-level loop of
-        the kernel that calls it."""
+        the kernel that calls it.
+
+        The scan only applies the cheap tests, without branching (about one candidate in
+        six passes them in a dense cloud, which a branch predicts badly), and collects the
+        entries that pass in a buffer; ``add_wakes`` evaluates a full buffer at a time
+        (docs/performance.md, "The dense phase")."""
         chaff, grid = self.chaff, self.grid
         ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
         for j in chaff.pos:
             p = self.params[None]
             inv_cell = 1.0 / p.cutoff
-            q_cut = p.cutoff / p.radius
-            full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
             apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
             cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
             ax = 1.0
@@ -120,58 +159,47 @@ class InterferenceStage:
                 xj = chaff.pos[j]
                 nd_j = chaff.normal[j]
                 cj = grid.cell_of(xj, inv_cell)
-                strongest = 0.0
-                total = 0.0
-                prod = 1.0
-                for dy, dz in ti.ndrange((-1, 2), (-1, 2)):
-                    c = cj + ti.Vector([0, dy, dz])
-                    # The row of cells c + (-1..1, 0, 0) as a box relative to x_j: skip it
-                    # when it lies wholly beyond the cutoff or wholly behind j.
-                    lo = (c - ti.Vector([1, 0, 0])) * p.cutoff - xj
-                    hi = lo + p.cutoff * ti.Vector([3.0, 1.0, 1.0])
-                    gap = ti.max(ti.max(lo, 0.0), ti.max(-hi, 0.0))
-                    ahead = (ti.max(lo * nv, hi * nv)).sum() > 0.0
-                    if gap.norm_sqr() < p.cutoff * p.cutoff and ahead:
-                        ns = grid.row_spans(c)
-                        for sp in range(ns):
-                            e_lo, e_hi = grid.span(c, sp, ns)
-                            for e in range(e_lo, e_hi):
-                                if ti.static(combine == COMBINE_PRODUCT):
-                                    if prod == 0.0:  # a factor 0 ends it: nothing can change
-                                        break
-                                d = grid.sorted_pos[e] - xj
-                                along = d.dot(nv)
-                                r2 = d.norm_sqr()
-                                # Cheap tests first. The last is exact: the projected discs
-                                # have radii <= R, so they are apart once the centre lines are
-                                # 2R apart (eq. 35, l <= 0).
-                                if along <= 0.0 or r2 >= cut2 or r2 - along * along >= apart2:
-                                    continue
-                                k = grid.entries[e]
-                                r = ti.sqrt(r2)
-                                if k != j and chaff.grounded[k] == 0 and r < p.cutoff:
-                                    a_l = distance_factor(r / p.radius, q_cut, branch)
-                                    # With `strongest`, skip (exactly) a neighbour that cannot
-                                    # beat the best so far even at full overlap (s <= pi R^2).
-                                    worth = True
-                                    if ti.static(combine == COMBINE_STRONGEST):
-                                        worth = a_l * full_bound > strongest
-                                    if worth:
-                                        s = overlap_area(d, nv, nd_j, chaff.normal[k], p.radius)
-                                        contrib = a_l * s / p.s_ref
-                                        if ti.static(combine == COMBINE_STRONGEST):
-                                            strongest = ti.max(strongest, contrib)
-                                        elif ti.static(combine == COMBINE_PRODUCT):
-                                            # each wake passes on the fraction 1 - c
-                                            prod *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)
-                                        else:
-                                            total += contrib
+                acc = 1.0 if ti.static(combine == COMBINE_PRODUCT) else 0.0
+                buf = ti.Vector([0] * BATCH, dt=ti.i32)
+                nb = 0
+                # The cells a wake reaching j can lie in: the bounding box of the cylinder
+                # of radius 2R ahead of j to the cutoff (the exact tests), widened against
+                # rounding, within the 27 cells around j's. Rows are visited in the order
+                # of the 27 (y, then z; x within a row), so the product sees its factors in
+                # the same order as a scan of all 27.
+                reach = p.cutoff * (1.0 + 1e-6) * nv
+                pad = 2.0 * p.radius * (1.0 + 1e-6)
+                c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - 1)
+                c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + 1)
+                nx = c_hi[0] - c_lo[0] + 1
+                for cy, cz in ti.ndrange((c_lo[1], c_hi[1] + 1), (c_lo[2], c_hi[2] + 1)):
+                    c = ti.Vector([c_lo[0], cy, cz])
+                    ns = grid.run_spans(c, nx)
+                    for sp in range(ns):
+                        e_lo, e_hi = grid.run_span(c, nx, sp, ns)
+                        for e in range(e_lo, e_hi):
+                            if ti.static(combine == COMBINE_PRODUCT):
+                                if acc == 0.0:
+                                    break
+                            d = grid.sorted_pos[e] - xj
+                            along = d.dot(nv)
+                            r2 = d.norm_sqr()
+                            # Ahead, within the cutoff, and the centre lines less than 2R
+                            # apart: the projected discs have radii <= R, so they are
+                            # apart beyond (eq. 35, l <= 0).
+                            near = (along > 0.0) & (r2 < cut2) & (r2 - along * along < apart2)
+                            buf[nb] = e
+                            nb += ti.select(near, 1, 0)
+                            if nb == BATCH:
+                                acc = self.add_wakes(p, acc, buf, nb, j, xj, nv, nd_j, branch, combine)
+                                nb = 0
+                acc = self.add_wakes(p, acc, buf, nb, j, xj, nv, nd_j, branch, combine)
                 if ti.static(combine == COMBINE_STRONGEST):
-                    ax = 1.0 - strongest
+                    ax = 1.0 - acc
                 elif ti.static(combine == COMBINE_PRODUCT):
-                    ax = prod
+                    ax = acc
                 else:
-                    ax = ti.max(1.0 - total, p.min_factor)
+                    ax = ti.max(1.0 - acc, p.min_factor)
             chaff.ax[j] = ax
             chaff.ay[j] = p.k_lift * ax
 
