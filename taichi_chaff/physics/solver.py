@@ -18,8 +18,8 @@ from taichi_chaff.kernels.interference import (
     COMBINE_PRODUCT,
     COMBINE_STRONGEST,
     COMBINE_SUM,
+    InterferenceStage,
 )
-from taichi_chaff.kernels.interference import InterferenceStage
 from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_table, stream_rate_table
