@@ -170,8 +170,9 @@ from taichi_chaff.scenario.load import load_scenario
 sc = load_scenario(None, ["chaff.count=100", "cameras=[]", "numerics.precision=" + sys.argv[1]])
 sim = Simulation(sc)
 
-def nbytes(obj):
-    return sum(v.to_numpy().nbytes for v in vars(obj).values() if isinstance(v, ti.Field))
+def nbytes(obj):  # the 0-d parameter structs, a few hundred bytes, are not counted
+    return sum(v.to_numpy().nbytes for v in vars(obj).values()
+               if isinstance(v, ti.Field) and v.shape != ())
 
 print(json.dumps({
     "fields": nbytes(sim.fields),
