@@ -22,6 +22,9 @@ from taichi_chaff.scenario.load import load_scenario
 
 STEP_SIZES = (1_000, 10_000, 100_000, 1_000_000)  # the step benchmark's N
 RUN_SIZES = (1_000, 10_000, 100_000)  # the run benchmark's N
+# N of the memory measurement, whatever the run's sizes: below about 1e5 chaffs the
+# growth hides under the process's peak while it compiles (docs/performance.md).
+MEMORY_SIZES = (1_000, 1_000_000)
 
 
 def _rate(fn, n: int, steps: int) -> float:
@@ -168,13 +171,12 @@ def memory_per_chaff(sizes: list[int], arch: str) -> dict:
 def bench_run(sizes: list[int] | None = None, duration_s: float = 0.2, arch: str = "cpu",
               threads: int | None = None) -> dict:
     """``taichi-chaff bench --run``: ``run_rates`` at each N of ``sizes`` (default RUN_SIZES),
-    the machine's limits and the memory per chaff, printed as JSON."""
+    the machine's limits and the memory per chaff (at MEMORY_SIZES), printed as JSON."""
     sc = load_scenario(None)
     report = {"arch": runtime.init(arch, sc.numerics.precision, threads).arch,
               "threads": threads or os.cpu_count(), "rtol": sc.time.rtol, "dt_s": sc.time.dt_s,
               "machine": machine_limits(),
               "runs": [run_rates(n, duration_s, arch, threads) for n in sorted(sizes or RUN_SIZES)]}
-    if len(set(sizes or RUN_SIZES)) > 1:
-        report["bytes_per_chaff"] = memory_per_chaff(sizes or RUN_SIZES, arch)
+    report["bytes_per_chaff"] = memory_per_chaff(list(MEMORY_SIZES), arch)
     print(json.dumps(report, indent=2))
     return report
