@@ -3,10 +3,14 @@
 Cell = floor(x / cell_size) (never truncation, which misfiles negative
 coordinates). Cells are folded into a fixed table of 2^bits buckets by keeping
 the low bits of each cell coordinate, so any cloud extent fits and nearby cells
-stay nearby in memory. With at least 4 buckets along every axis the 27 cells
+stay nearby in memory. How many of the bits go to each axis is chosen at each build
+from the range of occupied cells along it (``layout``), so that a long stack is not
+folded onto itself while the table has bits to spare. With at least 4 buckets along
+every axis the 27 cells
 around any cell fall in 27 distinct buckets, and a point within the cutoff always
 lies in one of them, so a distance test alone is exact: entries of far cells
-that share a bucket fail it. Build: count per bucket, serial prefix sum, scatter,
+that share a bucket fail it. Build: cells and their range, the layout, count per
+bucket, serial prefix sum, scatter,
 each bucket sorted by point id (so the layout, and everything read from it, is
 deterministic), then positions and cells are gathered in that order so that a
 query reads contiguous memory.
@@ -15,12 +19,12 @@ query reads contiguous memory.
 import taichi as ti
 
 
-def split_bits(table_size: int) -> tuple[int, int, int]:
-    """Bits per axis of a power-of-two table, x first."""
+def table_bits(table_size: int) -> int:
+    """Bits of a power-of-two table of at least 64 buckets (4 along each axis)."""
     bits = table_size.bit_length() - 1
     if 1 << bits != table_size or bits < 6:
         raise ValueError(f"table_size must be a power of two >= 64, got {table_size}")
-    return bits - 2 * (bits // 3), bits // 3, bits // 3
+    return bits
 
 
 @ti.data_oriented
@@ -36,7 +40,10 @@ class HashGrid:
             serial = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
         self.serial = serial
         self.table_size = table_size
-        self.bits = split_bits(table_size)
+        self.bits = table_bits(table_size)
+        self.axis_bits = ti.Vector.field(3, ti.i32, shape=())  # the table's bits per axis
+        self.cell_lo = ti.Vector.field(3, ti.i32, shape=())  # range of the occupied cells
+        self.cell_hi = ti.Vector.field(3, ti.i32, shape=())
         self.cell = ti.Vector.field(3, ti.i32, shape=n)  # cell of each point, by id
         self.bucket = ti.field(ti.i32, shape=n)
         self.count = ti.field(ti.i32, shape=table_size)
@@ -48,10 +55,36 @@ class HashGrid:
 
     @ti.func
     def hash(self, c):
-        """Bucket of a cell: the low bits of each coordinate (two's complement)."""
-        bx, by, bz = ti.static(self.bits)
-        return ((c[0] & ((1 << bx) - 1)) | ((c[1] & ((1 << by) - 1)) << bx)
-                | ((c[2] & ((1 << bz) - 1)) << (bx + by)))
+        """Bucket of a cell: the low bits of each coordinate (two's complement), as many
+        along each axis as the last build's ``layout`` chose."""
+        b = self.axis_bits[None]
+        return ((c[0] & ((1 << b[0]) - 1)) | ((c[1] & ((1 << b[1]) - 1)) << b[0])
+                | ((c[2] & ((1 << b[2]) - 1)) << (b[0] + b[1])))
+
+    @ti.func
+    def layout(self):
+        """Bits per axis: 2 each (4 buckets, what the queries need), then one at a time
+        to the axis whose occupied cells, with the 2 a query reaches beyond them on each
+        side, are the furthest from fitting unfolded; once all fit, to the axis with the
+        fewest bits (x first). Deterministic: it depends on the cell range only."""
+        need = ti.Vector([0, 0, 0])
+        for a in ti.static(range(3)):
+            width = self.cell_hi[None][a] - self.cell_lo[None][a] + 5
+            while need[a] < 30 and (1 << need[a]) < width:
+                need[a] += 1
+        bits = ti.Vector([2, 2, 2])
+        for _ in range(self.bits - 6):
+            a, lack = 0, need[0] - bits[0]
+            for d in ti.static(range(1, 3)):
+                if need[d] - bits[d] > lack:
+                    a, lack = d, need[d] - bits[d]
+            if lack <= 0:
+                a = 0
+                for d in ti.static(range(1, 3)):
+                    if bits[d] < bits[a]:
+                        a = d
+            bits[a] += 1
+        self.axis_bits[None] = bits
 
     @ti.func
     def cell_of(self, x, inv_cell):
@@ -74,16 +107,27 @@ class HashGrid:
 
     @ti.func
     def fill(self, pos: ti.template(), inv_cell):
-        """The build's loops, one after another: count, prefix sum, scatter, sort. Called
-        at the top level of a kernel (``_build``, or one that goes on to query the grid)."""
+        """The build's loops, one after another: cells and their range, layout, count,
+        prefix sum, scatter, sort. Called at the top level of a kernel (``_build``, or
+        one that goes on to query the grid)."""
+        self.cell_lo[None] = ti.Vector([2**31 - 1] * 3)
+        self.cell_hi[None] = ti.Vector([-(2**31)] * 3)
+        ti.loop_config(serialize=ti.static(self.serial))
+        for i in range(self.n):
+            c = self.cell_of(pos[i], inv_cell)
+            self.cell[i] = c
+            for a in ti.static(range(3)):
+                ti.atomic_min(self.cell_lo[None][a], c[a])
+                ti.atomic_max(self.cell_hi[None][a], c[a])
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            self.layout()
         ti.loop_config(serialize=ti.static(self.serial))
         for b in range(self.table_size):
             self.count[b] = 0
         ti.loop_config(serialize=ti.static(self.serial))
         for i in range(self.n):
-            c = self.cell_of(pos[i], inv_cell)
-            b = self.hash(c)
-            self.cell[i] = c
+            b = self.hash(self.cell[i])
             self.bucket[i] = b
             ti.atomic_add(self.count[b], 1)
         ti.loop_config(serialize=True)

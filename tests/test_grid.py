@@ -162,6 +162,26 @@ def test_cloud_spanning_kilometres(bench):
     assert cnt[:720].mean() > 3.0
 
 
+def test_long_stack_gets_the_bits_along_it_and_stays_exact(bench):
+    # The launch stack: a line along y, 729 points 3 mm apart and jittered by 1 mm,
+    # 2.2 m long: 15 cells of 0.1545 m, with the 2 a query reaches beyond each end 19,
+    # 5 bits; across it 2 cells, 6, 3 bits. The small table (64 buckets) has no bits to
+    # spare (2 each); the large one (15 bits) covers every need and spreads the rest.
+    rng = np.random.default_rng(9)
+    pts = np.zeros((N, 3))
+    pts[:, 1] = np.arange(N) * 3e-3
+    pts += 1e-3 * rng.standard_normal((N, 3))
+    cnt = check_against_brute(bench, pts, CUTOFF, CUTOFF)
+    assert cnt.mean() > 90
+    assert tuple(bench.grids[SMALL_TABLE].axis_bits[None]) == (2, 2, 2)
+    assert tuple(bench.grids[LARGE_TABLE].axis_bits[None]) == (5, 5, 5)
+    # 60 m long (the 1e5-foil stack is 20 m): 389 cells + 4 need 9 bits along y, which
+    # come first; the default split (5, 5, 5) would fold the stack 12 times onto itself.
+    pts[:, 1] *= 60.0 / pts[:, 1].max()
+    check_against_brute(bench, pts, CUTOFF, CUTOFF)
+    assert tuple(bench.grids[LARGE_TABLE].axis_bits[None]) == (3, 9, 3)
+
+
 def test_all_points_in_one_cell(bench):
     # 100 points in the single cell (-1, 2, -5) (coordinates in [c h, (c+1) h)),
     # the other 629 spread 3 m apart far away (no neighbours, but sharing buckets).
