@@ -8,7 +8,8 @@ Force and moment at the start; rotation sub-steps: half kick of omega at a fixed
 velocity there, half kick. The velocity takes the trapezoid mean of the accelerations, the
 position the mean of the velocities (exact for constant acceleration); then the ground plane.
 With ``time.rtol`` each chaff sizes its own steps from the difference to the embedded
-first-order (Euler) solution, between two pre-step stages. With ``aero.model:
+first-order (Euler) solution, between two synchronisation points (interference refreshes,
+output and frame times). With ``aero.model:
 quasi_steady`` (the ``plate`` switch) the force and moment gain the plate model's terms
 (docs/model.md, "The quasi-steady plate model").
 """

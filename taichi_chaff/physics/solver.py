@@ -188,7 +188,8 @@ class Simulation:
 
     def advance(self, nsteps: int = 1) -> None:
         """Advance by ``nsteps`` steps of ``time.dt_s``; adaptive, each chaff spans the time
-        between two pre-step stages in steps of its own."""
+        between two synchronisation points (interference refreshes, the given span's end) in
+        steps of its own."""
         done = 0
         while done < nsteps:
             k, refresh = nsteps - done, False
