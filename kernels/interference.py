@@ -137,9 +137,10 @@ class InterferenceStage:
         return acc
 
     @ti.func
-    def factors(self, branch: ti.template(), combine: ti.template()):
-        """Write chaff.ax, chaff.ay from the grid built on chaff.pos: a top-level loop of
-        the kernel that calls it.
+    def factors(self, inv_cell, branch: ti.template(), combine: ti.template()):
+        """Write chaff.ax, chaff.ay from the grid built on chaff.pos with cells of
+        1 / inv_cell (the build's own value, so that both place a point in the same
+        cell): a top-level loop of the kernel that calls it.
 
         The scan only applies the cheap tests, without branching (about one candidate in
         six passes them in a dense cloud, which a branch predicts badly), and collects the
@@ -149,7 +150,6 @@ class InterferenceStage:
         ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
         for j in chaff.pos:
             p = self.params[None]
-            inv_cell = 1.0 / p.cutoff
             apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
             cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
             ax = 1.0
@@ -206,7 +206,7 @@ class InterferenceStage:
     @ti.kernel
     def refresh(self, inv_cell: float, branch: ti.template(), combine: ti.template()):
         self.grid.fill(self.chaff.pos, inv_cell)
-        self.factors(branch, combine)
+        self.factors(inv_cell, branch, combine)
 
     @ti.kernel
     def refresh_step(self, inv_cell: float, branch: ti.template(), combine: ti.template(),
@@ -215,5 +215,5 @@ class InterferenceStage:
                      plate: ti.template()):
         """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
         self.grid.fill(self.chaff.pos, inv_cell)
-        self.factors(branch, combine)
+        self.factors(inv_cell, branch, combine)
         self.chaff.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)
