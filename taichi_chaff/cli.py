@@ -172,8 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
     only.add_argument("--grid", action="store_true",
                       help="time only the neighbour search (grid against brute force and warp)")
     only.add_argument("--run", action="store_true",
-                      help="time 0.2 s of the sled simulation at each size (default 1e3,1e4,1e5), "
+                      help="time the sled simulation (0.2 s, or --duration) at each size (default "
+                           "1e3,1e4,1e5), "
                            "with the machine's bandwidth and peak flops")
+    b.add_argument("--duration", type=float, metavar="S",
+                   help="with --run: the simulated seconds to time, beyond the every-step "
+                        "refreshes of the dense phase (up to the scenario's 2 s: the projection "
+                        "is then the measured time)")
     b.add_argument("--steps", type=_positive_int, default=20, help="steps per timing of the step")
     b.add_argument("--numpy-max", type=float, default=100_000,
                    help="largest N timed with the NumPy reference")
@@ -323,6 +328,8 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
+    if args.duration is not None and not args.run:
+        raise ConfigError("--duration applies to --run only")
     if args.render:
         from taichi_chaff.ops.bench_render import bench_render
 
@@ -334,7 +341,8 @@ def _cmd_bench(args) -> int:
     elif args.run:
         from taichi_chaff.ops.bench import bench_run
 
-        bench_run(args.sizes, arch=args.arch, threads=args.threads)
+        bench_run(args.sizes, arch=args.arch, threads=args.threads,
+                  **({} if args.duration is None else {"duration_s": args.duration}))
     else:
         from taichi_chaff.ops.bench import bench
 

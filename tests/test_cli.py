@@ -43,13 +43,14 @@ def cli(args, cwd, timeout=300):
 
 def test_bench_grid_prints_only_json(tmp_path):
     """`bench` output is machine-readable: stdout is one JSON document (warp's banner,
-    when warp is installed, goes to stderr), and the grid rows agree with the brute force."""
-    res = cli(["bench", "--grid", "--sizes", "2000"], tmp_path)
+    when warp is installed, goes to stderr), and the grid rows agree with the brute force,
+    down to a size whose 2N buckets would be fewer than the grid's 64."""
+    res = cli(["bench", "--grid", "--sizes", "10,2000"], tmp_path)
     assert res.returncode == 0, res.stderr
     report = json.loads(res.stdout)
-    (row,) = report["grid"]
-    assert row["n"] == 2000 and row["counts_match_brute"]
-    assert row["grid_s"] > 0 and row["brute_s"] > 0
+    assert [row["n"] for row in report["grid"]] == [10, 2000]
+    for row in report["grid"]:
+        assert row["counts_match_brute"] and row["grid_s"] > 0 and row["brute_s"] > 0
 
 
 @pytest.fixture(scope="module")
@@ -301,3 +302,15 @@ def test_yaml_exponent_values_accepted():
     """'--set time.dt_s=2.5e-5' (a string to YAML 1.1, no dot) is the number 2.5e-5."""
     sc = load_scenario(None, ["time.dt_s=2.5e-5", "time.output_interval_s=5e-2"])
     assert sc.time.dt_s == 2.5e-5 and sc.time.output_interval_s == 0.05
+
+
+def test_bench_run_times_the_duration_asked():
+    """`bench --run --duration`: the dense phase to its end, then the rest to the duration,
+    with every accepted step counted (the every-step refreshes alone are 1000 steps)."""
+    from taichi_chaff.ops.bench import run_rates
+
+    row = run_rates(64, 0.1, "cpu", None)
+    assert row["dense"]["until_s"] == pytest.approx(0.05)
+    assert row["sparse"]["until_s"] == pytest.approx(0.1)
+    assert row["dense"]["steps_per_chaff"] >= 1000 and row["sparse"]["steps_per_chaff"] >= 125
+    assert row["projected_2s_wall_s"] > row["dense"]["wall_s"] + row["sparse"]["wall_s"]

@@ -44,6 +44,10 @@ def test_user_error_is_one_line_exit_2(capsys, monkeypatch, error):
 
 @pytest.mark.parametrize("args, must_name", [
     (["bench", "--sizes", "many"], "--sizes"),
+    (["bench", "--run", "--duration", "0.01"], "--duration 0.01: must be a multiple"),
+    (["bench", "--run", "--duration", "0.12"], "of the output interval (0.05 s)"),
+    (["bench", "--run", "--duration", "nan"], "--duration nan"),
+    (["bench", "--grid", "--duration", "0.2"], "--duration applies to --run only"),
     (["validate", "--seeds", "0"], "--seeds"),
     (["validate", "--set", "aero.nope=1"], "aero.nope: unknown key"),
     (["validate", "--plates", "--set", "aero.preset=physical"], "--set"),

@@ -14,6 +14,7 @@ import numpy as np
 from taichi_chaff import runtime
 from taichi_chaff.driver.resources import run_memory_bytes
 from taichi_chaff.driver.schedule import schedule
+from taichi_chaff.errors import ConfigError
 from taichi_chaff.ops.bench_grid import GRID_SIZES, bench_grid, best_of, random_points
 from taichi_chaff.physics.launcher import initial_cloud
 from taichi_chaff.physics.reference import ReferenceStep
@@ -173,6 +174,13 @@ def bench_run(sizes: list[int] | None = None, duration_s: float = 0.2, arch: str
     """``taichi-chaff bench --run``: ``run_rates`` at each N of ``sizes`` (default RUN_SIZES),
     the machine's limits and the memory per chaff (at MEMORY_SIZES), printed as JSON."""
     sc = load_scenario(None)
+    every = sc.time.output_interval_s
+    if not (sc.interference.every_step_until_s < duration_s <= sc.time.duration_s
+            and abs(duration_s / every - round(duration_s / every)) < 1e-9):
+        raise ConfigError(f"--duration {duration_s:g}: must be a multiple of the output interval "
+                          f"({every:g} s) beyond the dense phase "
+                          f"({sc.interference.every_step_until_s:g} s), within the scenario's "
+                          f"{sc.time.duration_s:g} s")
     report = {"arch": runtime.init(arch, sc.numerics.precision, threads).arch,
               "threads": threads or os.cpu_count(), "rtol": sc.time.rtol, "dt_s": sc.time.dt_s,
               "machine": machine_limits(),

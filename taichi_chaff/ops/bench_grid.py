@@ -45,7 +45,7 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
     """Grid build plus neighbour pass with f64 positions (the simulation's precision)
     and f32 ones (warp's); the brute force in f64."""
     from taichi_chaff.kernels.grid import HashGrid
-    from taichi_chaff.physics.interference import next_pow2
+    from taichi_chaff.physics.interference import default_table_size
 
     n = len(pts)
     cnt, ids = ti.field(ti.i32, shape=n), ti.field(ti.i64, shape=n)
@@ -53,7 +53,7 @@ def time_taichi(pts: np.ndarray, brute: bool) -> dict:
     for key, dtype in (("grid_f32_s", ti.f32), ("grid_s", ti.f64)):
         pos = fields[key] = ti.Vector.field(3, dtype, shape=n)
         pos.from_numpy(pts.astype(np.float64 if dtype == ti.f64 else np.float32))
-        grid = HashGrid(n, next_pow2(2 * n), dtype)
+        grid = HashGrid(n, default_table_size(n), dtype)
 
         def grid_pass():
             grid.build(pos, CUTOFF)

@@ -30,8 +30,13 @@ def next_pow2(n: int) -> int:
     return 1 << max(0, (n - 1).bit_length())
 
 
+def default_table_size(n: int) -> int:
+    """2N buckets, and at least the 64 (4 along each axis) that the grid needs."""
+    return next_pow2(max(2 * n, 64))
+
+
 def table_size(cfg: Interference, n: int) -> int:
-    return cfg.table_size or next_pow2(max(2 * n, 64))
+    return cfg.table_size or default_table_size(n)
 
 
 def distance_factor(q, q_cut: float, branch: str):
