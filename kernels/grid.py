@@ -1,19 +1,22 @@
 """Uniform grid hash for neighbour queries, rebuilt every step.
 
 Cell = floor(x / cell_size) (never truncation, which misfiles negative
-coordinates). Cells are folded into a fixed table of 2^bits buckets by keeping
-the low bits of each cell coordinate, so any cloud extent fits and nearby cells
-stay nearby in memory. How many of the bits go to each axis is chosen at each build
-from the range of occupied cells along it (``layout``), so that a long stack is not
-folded onto itself while the table has bits to spare. With at least 4 buckets along
-every axis the 27 cells
-around any cell fall in 27 distinct buckets, and a point within the cutoff always
-lies in one of them, so a distance test alone is exact: entries of far cells
-that share a bucket fail it. Build: cells and their range, the layout, count per
-bucket, serial prefix sum, scatter,
-each bucket sorted by point id (so the layout, and everything read from it, is
-deterministic), then positions and cells are gathered in that order so that a
-query reads contiguous memory.
+coordinates), in the grid's axis order: the run axis first, whose cells are
+``run_cells`` times finer, so that a query reads along it no further than it needs
+(``set_run_axis``; the interference grid's run axis is that of the launch stack, a line
+of foils: its cells across the line cost nothing). Cells are folded into a fixed table
+of 2^bits buckets by keeping the low bits of each cell coordinate, the run axis in the
+lowest, so any cloud extent fits and a run of cells along it is one contiguous span of
+entries. How many of the bits go to each axis is chosen at each build from the range
+of occupied cells along it (``layout``), so that a long stack is not folded onto itself
+while the table has bits to spare. With at least 2 run_cells + 1 buckets along the
+run axis and 4 along the others, the cells a query visits (2 run_cells + 1 along the
+run axis, 3 across it) fall in distinct buckets, and a point within the cutoff always
+lies in one of them, so a distance test alone is exact: entries of far cells that share
+a bucket fail it. Build: cells and their range, layout, count per bucket, serial prefix
+sum, scatter, each bucket sorted by point id (so the layout, and everything read from
+it, is deterministic), then positions are gathered in that order so that a query reads
+contiguous memory.
 """
 
 import taichi as ti
@@ -25,6 +28,11 @@ def table_bits(table_size: int) -> int:
     if 1 << bits != table_size or bits < 6:
         raise ValueError(f"table_size must be a power of two >= 64, got {table_size}")
     return bits
+
+
+def run_bits(run_cells: int) -> int:
+    """Bits along the run axis that keep a query's 2 run_cells + 1 cells in distinct buckets."""
+    return max(2, (2 * run_cells).bit_length())
 
 
 @ti.data_oriented
@@ -41,6 +49,8 @@ class HashGrid:
         self.serial = serial
         self.table_size = table_size
         self.bits = table_bits(table_size)
+        self.axes = ti.Vector.field(3, ti.i32, shape=())  # the grid's axis order, run axis first
+        self.run_cells = ti.field(ti.i32, shape=())  # cells per cell size along the run axis
         self.axis_bits = ti.Vector.field(3, ti.i32, shape=())  # the table's bits per axis
         self.cell_lo = ti.Vector.field(3, ti.i32, shape=())  # range of the occupied cells
         self.cell_hi = ti.Vector.field(3, ti.i32, shape=())
@@ -52,6 +62,18 @@ class HashGrid:
         # In entry order; SoA, so that the distance tests of a span read three
         # contiguous arrays (faster than AoS at every N on the CPU).
         self.sorted_pos = ti.Vector.field(3, dtype, shape=n, layout=ti.Layout.SOA)
+        self.set_run_axis(0, 1)
+
+    def set_run_axis(self, axis: int, run_cells: int) -> int:
+        """The run axis (0, 1, 2 for x, y, z; the other two follow in their order) and its
+        cells per cell size: ``run_cells``, or as many as the table has bits for (4
+        buckets along each other axis). Returns the number of cells set."""
+        k = max(1, run_cells)
+        while k > 1 and run_bits(k) + 4 > self.bits:
+            k -= 1
+        self.axes[None] = [axis] + [a for a in range(3) if a != axis]
+        self.run_cells[None] = k
+        return k
 
     @ti.func
     def hash(self, c):
@@ -63,17 +85,23 @@ class HashGrid:
 
     @ti.func
     def layout(self):
-        """Bits per axis: 2 each (4 buckets, what the queries need), then one at a time
-        to the axis whose occupied cells, with the 2 a query reaches beyond them on each
-        side, are the furthest from fitting unfolded; once all fit, to the axis with the
-        fewest bits (x first). Deterministic: it depends on the cell range only."""
+        """Bits per axis, from the range of the occupied cells: the run axis gets the bits
+        that a query's run needs and the others 2 each (4 buckets), then one bit at a time
+        goes to the axis whose occupied cells, with the cells a query reaches beyond them
+        and one more on each side, are the furthest from fitting unfolded; once all fit,
+        to the axis with the fewest bits (the run axis first). Deterministic: it depends on
+        the cell range only."""
+        k = self.run_cells[None]
         need = ti.Vector([0, 0, 0])
         for a in ti.static(range(3)):
-            width = self.cell_hi[None][a] - self.cell_lo[None][a] + 5
+            reach = k if a == 0 else 1
+            width = self.cell_hi[None][a] - self.cell_lo[None][a] + 3 + 2 * reach
             while need[a] < 30 and (1 << need[a]) < width:
                 need[a] += 1
         bits = ti.Vector([2, 2, 2])
-        for _ in range(self.bits - 6):
+        while (1 << bits[0]) < 2 * k + 1:
+            bits[0] += 1
+        for _ in range(self.bits - bits.sum()):
             a, lack = 0, need[0] - bits[0]
             for d in ti.static(range(1, 3)):
                 if need[d] - bits[d] > lack:
@@ -88,12 +116,17 @@ class HashGrid:
 
     @ti.func
     def cell_of(self, x, inv_cell):
-        return ti.cast(ti.floor(x * inv_cell), ti.i32)
+        """The cell of the point x, in the grid's axis order (``set_run_axis``)."""
+        a = self.axes[None]
+        xa = ti.Vector([ti.select(a[i] == 0, x[0], ti.select(a[i] == 1, x[1], x[2]))
+                        for i in ti.static(range(3))])
+        xa[0] *= self.run_cells[None]
+        return ti.cast(ti.floor(xa * inv_cell), ti.i32)
 
     @ti.func
     def run_spans(self, c, nx):
-        """Number of entry spans holding the run of cells c + (0..nx-1, 0, 0), nx <= 3:
-        one when their buckets are consecutive (no wrap), else nx."""
+        """Number of entry spans holding the run of cells c + (0..nx-1, 0, 0) along the run
+        axis, nx <= 2 run_cells + 1: one when their buckets are consecutive (no wrap), else nx."""
         b0 = self.hash(c)
         b1 = self.hash(c + ti.Vector([nx - 1, 0, 0]))
         return 1 if b1 == b0 + nx - 1 else nx
@@ -166,19 +199,20 @@ class HashGrid:
                          out_idsum: ti.template()):
         """Per point: number of others within ``radius`` (<= cell size) and the sum
         of their ids. The query pattern every stage uses: points in entry order,
-        the 9 rows of 3 cells around each (``run_spans``), a distance test per entry."""
+        the 9 rows of 2 run_cells + 1 cells around each (``run_spans``), a distance test
+        per entry."""
         r2 = radius * radius
+        k = self.run_cells[None]
         for e in range(self.n):
             x = self.sorted_pos[e]
             ce = self.cell[self.entries[e]]
             cnt = 0
             ids = ti.i64(0)
             for dy, dz in ti.ndrange((-1, 2), (-1, 2)):
-                c = ce + ti.Vector([0, dy, dz])
-                c0 = c - ti.Vector([1, 0, 0])
-                ns = self.run_spans(c0, 3)
+                c0 = ce + ti.Vector([-k, dy, dz])
+                ns = self.run_spans(c0, 2 * k + 1)
                 for sp in range(ns):
-                    lo, hi = self.run_span(c0, 3, sp, ns)
+                    lo, hi = self.run_span(c0, 2 * k + 1, sp, ns)
                     for f in range(lo, hi):  # branch-free: the test is unpredictable
                         hit = ((self.sorted_pos[f] - x).norm_sqr() < r2) & (f != e)
                         cnt += ti.select(hit, 1, 0)

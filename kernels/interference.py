@@ -164,13 +164,14 @@ class InterferenceStage:
                 nb = 0
                 # The cells a wake reaching j can lie in: the bounding box of the cylinder
                 # of radius 2R ahead of j to the cutoff (the exact tests), widened against
-                # rounding, within the 27 cells around j's. Rows are visited in the order
-                # of the 27 (y, then z; x within a row), so the product sees its factors in
-                # the same order as a scan of all 27.
+                # rounding, within the cells around j's that the cutoff reaches (run_cells
+                # along the grid's run axis, 1 across it). Rows across the run axis, each
+                # a run of cells along it (kernels/grid.py).
                 reach = p.cutoff * (1.0 + 1e-6) * nv
                 pad = 2.0 * p.radius * (1.0 + 1e-6)
-                c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - 1)
-                c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + 1)
+                around = ti.Vector([grid.run_cells[None], 1, 1])
+                c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - around)
+                c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + around)
                 nx = c_hi[0] - c_lo[0] + 1
                 for cy, cz in ti.ndrange((c_lo[1], c_hi[1] + 1), (c_lo[2], c_hi[2] + 1)):
                     c = ti.Vector([c_lo[0], cy, cz])

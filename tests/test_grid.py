@@ -3,8 +3,9 @@
 Every neighbour set is checked against an O(N^2) NumPy brute force. Besides the
 grid's own ``count_neighbours``, a neighbour-list kernel written here from the
 grid's public pieces (``cell_of``, ``hash``, ``start``, ``entries``, ``cell``)
-shows that the query pattern (27 cells around the point's cell, each hashed,
-entries kept when their stored cell is the queried cell) gives the exact sets.
+shows that the query pattern (the cells around the point's cell, 2 run_cells + 1
+along the run axis and 3 across it, each hashed, entries kept when their stored cell
+is the queried cell) gives the exact sets.
 
 All tests share one point count so that the kernels compile once per grid; each
 point set is built to have exactly N points.
@@ -22,6 +23,7 @@ N = 729  # = 9^3, the face lattice below
 MAXN = 128  # neighbour-list capacity per point
 SMALL_TABLE = 64  # smallest table the grid accepts: heavy bucket sharing
 LARGE_TABLE = 1 << 15
+REFINED = "refined"  # the large table, y first with run_cells = 5
 R_CHAFF = float(np.sqrt(0.025 * 0.030 / np.pi))  # 15.45 mm, default 25 x 30 mm foil
 CUTOFF = 10.0 * R_CHAFF  # the interference cell size
 
@@ -31,10 +33,11 @@ def neighbour_lists(grid: ti.template(), pos: ti.template(), inv_cell: float, ra
                     out: ti.template(), nout: ti.template()):
     """Full neighbour list of every point (ids, unordered) and its length."""
     r2 = radius * radius
+    run = grid.run_cells[None]
     for i in pos:
         ci = grid.cell_of(pos[i], inv_cell)
         m = 0
-        for dx, dy, dz in ti.ndrange((-1, 2), (-1, 2), (-1, 2)):
+        for dx, dy, dz in ti.ndrange((-run, run + 1), (-1, 2), (-1, 2)):
             c = ci + ti.Vector([dx, dy, dz])
             b = grid.hash(c)
             for e in range(grid.start[b], grid.start[b + 1]):
@@ -65,9 +68,12 @@ class Bench:
         self.lists = ti.field(ti.i32, shape=(N, MAXN))
         self.nlist = ti.field(ti.i32, shape=N)
         self.bucket = ti.field(ti.i32, shape=N)
-        # Both build paths: serial (the CPU default) and parallel (the GPU default).
+        # Both build paths: serial (the CPU default) and parallel (the GPU default); and
+        # the interference grid's: y first, its cells 5 times finer (2 R).
         self.grids = {SMALL_TABLE: HashGrid(N, SMALL_TABLE, serial=True),
-                      LARGE_TABLE: HashGrid(N, LARGE_TABLE, serial=False)}
+                      LARGE_TABLE: HashGrid(N, LARGE_TABLE, serial=False),
+                      REFINED: HashGrid(N, LARGE_TABLE, serial=True)}
+        assert self.grids[REFINED].set_run_axis(1, 5) == 5
 
     def query(self, pts, cell, radius, table):
         """Build the grid of ``table`` buckets on pts; (count, idsum, list sets)."""
@@ -99,12 +105,13 @@ def brute_sets(pts, radius):
 
 
 def check_against_brute(bench, pts, cell, radius):
-    """Both table sizes give exactly the brute-force sets, counts and id sums."""
+    """Both table sizes, and the refined grid, give exactly the brute-force sets, counts
+    and id sums."""
     ref = brute_sets(pts, radius)
     ref_cnt = np.array([len(s) for s in ref])
     ref_ids = np.array([sum(s) for s in ref], dtype=np.int64)
     got = {}
-    for table in (SMALL_TABLE, LARGE_TABLE):
+    for table in (SMALL_TABLE, LARGE_TABLE, REFINED):
         cnt, ids, sets = bench.query(pts, cell, radius, table)
         bad = [i for i in range(N) if sets[i] != ref[i]]
         assert not bad, f"table {table}: neighbour list of point {bad[0]} differs ({len(bad)} points)"
@@ -112,9 +119,10 @@ def check_against_brute(bench, pts, cell, radius):
         np.testing.assert_array_equal(ids, ref_ids, err_msg=f"id sums, table {table}")
         got[table] = (cnt, ids, sets)
     # Collisions change nothing: small and large tables give identical answers.
-    small, large = got[SMALL_TABLE], got[LARGE_TABLE]
-    assert np.array_equal(small[0], large[0]) and np.array_equal(small[1], large[1])
-    assert small[2] == large[2]
+    for other in (LARGE_TABLE, REFINED):
+        small, large = got[SMALL_TABLE], got[other]
+        assert np.array_equal(small[0], large[0]) and np.array_equal(small[1], large[1])
+        assert small[2] == large[2]
     return ref_cnt
 
 
@@ -164,9 +172,11 @@ def test_cloud_spanning_kilometres(bench):
 
 def test_long_stack_gets_the_bits_along_it_and_stays_exact(bench):
     # The launch stack: a line along y, 729 points 3 mm apart and jittered by 1 mm,
-    # 2.2 m long: 15 cells of 0.1545 m, with the 2 a query reaches beyond each end 19,
-    # 5 bits; across it 2 cells, 6, 3 bits. The small table (64 buckets) has no bits to
-    # spare (2 each); the large one (15 bits) covers every need and spreads the rest.
+    # 2.2 m long: 15 cells of 0.1545 m, with the 2 a query reaches beyond each end and one
+    # more 20, 5 bits; across it 2 cells, 7, 3 bits. The small table (64 buckets) has no
+    # bits to spare (2 each); the large one (15 bits) covers every need and spreads the
+    # rest. The refined grid (y first, 5 cells per cutoff) needs 73 + 13 cells along y,
+    # 7 bits, and 4 for its runs of 11 cells.
     rng = np.random.default_rng(9)
     pts = np.zeros((N, 3))
     pts[:, 1] = np.arange(N) * 3e-3
@@ -175,11 +185,15 @@ def test_long_stack_gets_the_bits_along_it_and_stays_exact(bench):
     assert cnt.mean() > 90
     assert tuple(bench.grids[SMALL_TABLE].axis_bits[None]) == (2, 2, 2)
     assert tuple(bench.grids[LARGE_TABLE].axis_bits[None]) == (5, 5, 5)
-    # 60 m long (the 1e5-foil stack is 20 m): 389 cells + 4 need 9 bits along y, which
+    assert tuple(bench.grids[REFINED].axes[None]) == (1, 0, 2)
+    assert tuple(bench.grids[REFINED].axis_bits[None]) == (7, 4, 4)
+    # 60 m long (the 1e5-foil stack is 20 m): 389 cells + 5 need 9 bits along y, which
     # come first; the default split (5, 5, 5) would fold the stack 12 times onto itself.
+    # Refined, 1942 + 13 cells need 11 bits, and the table has 15.
     pts[:, 1] *= 60.0 / pts[:, 1].max()
     check_against_brute(bench, pts, CUTOFF, CUTOFF)
     assert tuple(bench.grids[LARGE_TABLE].axis_bits[None]) == (3, 9, 3)
+    assert tuple(bench.grids[REFINED].axis_bits[None]) == (11, 2, 2)
 
 
 def test_all_points_in_one_cell(bench):
@@ -199,7 +213,7 @@ def test_all_points_in_one_cell(bench):
     np.testing.assert_array_equal(grid.cell.to_numpy()[:100], np.tile(cell, (100, 1)))
 
 
-@pytest.mark.parametrize("table", [SMALL_TABLE, LARGE_TABLE])
+@pytest.mark.parametrize("table", [SMALL_TABLE, LARGE_TABLE, REFINED])
 @pytest.mark.parametrize("cloud", ["random", "one_cell", "lattice"])
 def test_layout_is_a_permutation_sorted_by_id_in_each_bucket(bench, table, cloud):
     rng = np.random.default_rng(6)
@@ -214,14 +228,18 @@ def test_layout_is_a_permutation_sorted_by_id_in_each_bucket(bench, table, cloud
     bench.pos.from_numpy(pts)
     grid.build(bench.pos, h)
     entries, start, cells = grid.entries.to_numpy(), grid.start.to_numpy(), grid.cell.to_numpy()
-    # Stored cell = floor(x / h) (h = 0.25 is binary-exact; for h = CUTOFF the
-    # random points are nowhere near a face at the ulp level).
-    np.testing.assert_array_equal(cells, np.floor(pts / h).astype(np.int64))
+    # Stored cell = floor(x / h) in the grid's axis order, run_cells times finer along the
+    # run axis (h = 0.25 is binary-exact; for h = CUTOFF the random points are nowhere
+    # near a face at the ulp level).
+    axes, run_cells = [int(a) for a in grid.axes[None]], grid.run_cells[None]
+    scale = np.array([run_cells, 1, 1]) / h
+    np.testing.assert_array_equal(cells, np.floor(pts[:, axes] * scale).astype(np.int64))
     assert sorted(entries.tolist()) == list(range(N))  # a permutation of the ids
-    assert start[0] == 0 and start[table] == N and np.all(np.diff(start) >= 0)
+    size = grid.table_size
+    assert start[0] == 0 and start[size] == N and np.all(np.diff(start) >= 0)
     bucket_of_cells(grid, bench.bucket)
     bucket = bench.bucket.to_numpy()
-    assert bucket.min() >= 0 and bucket.max() < table
+    assert bucket.min() >= 0 and bucket.max() < size
     for b in np.flatnonzero(np.diff(start)):
         ids = entries[start[b]:start[b + 1]]
         assert np.all(np.diff(ids) > 0), f"bucket {b} not sorted by id"
