@@ -314,3 +314,6 @@ def test_bench_run_times_the_duration_asked():
     assert row["sparse"]["until_s"] == pytest.approx(0.1)
     assert row["dense"]["steps_per_chaff"] >= 1000 and row["sparse"]["steps_per_chaff"] >= 125
     assert row["projected_2s_wall_s"] > row["dense"]["wall_s"] + row["sparse"]["wall_s"]
+    times, walls = np.array(row["timeline"]).T  # at each output time, 0.05 s apart
+    np.testing.assert_allclose(times, [0.05, 0.1])
+    assert walls[0] >= row["dense"]["wall_s"] and walls[1] >= walls[0] + row["sparse"]["wall_s"]

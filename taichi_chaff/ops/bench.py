@@ -115,21 +115,25 @@ def run_rates(n: int, duration_s: float, arch: str, threads: int | None) -> dict
     every output and frame time, the state fetched there) without the outputs' own work:
     wall time and accepted steps of the dense phase (interference refreshed every step)
     and of the rest, chaff-steps per second, the wall time projected to the scenario's
-    2 s."""
+    2 s, and the wall time since the start at each output time (``timeline``)."""
     import taichi as ti
 
     sc = load_scenario(None, [f"chaff.count={n}", f"time.duration_s={duration_s}"])
-    visits = sorted(schedule(sc).outputs | set(schedule(sc).frames))
+    outputs = schedule(sc).outputs
+    visits = sorted(outputs | set(schedule(sc).frames))
     t0 = time.perf_counter()
     sim = Simulation(sc, arch=arch, threads=threads)
     sim.advance(1)  # compiles, or loads the kernel cache
     ti.sync()
-    row = {"n": n, "setup_s": time.perf_counter() - t0}
+    row = {"n": n, "setup_s": time.perf_counter() - t0, "timeline": []}
+    start = time.perf_counter()
     for phase, last in (("dense", sim.dense_steps), ("sparse", visits[-1])):
         steps0, t0 = sim.step_counts(), time.perf_counter()
         for step in [s for s in visits if sim.steps < s < last] + [last]:
             sim.advance(step - sim.steps)
             sim.state()
+            if step in outputs:
+                row["timeline"].append([sim.time, time.perf_counter() - start])
         ti.sync()
         wall = time.perf_counter() - t0
         accepted, rejected = np.subtract(sim.step_counts(), steps0)
