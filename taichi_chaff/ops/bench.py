@@ -163,10 +163,14 @@ def memory_per_chaff(sizes: list[int], arch: str) -> dict:
     process that builds the sled at each N, steps it once and fetches its state, as
     the growth from the smallest to the largest N (which leaves out what does not
     scale: Python, Taichi, compiled kernels); against ``driver.resources``' estimate
-    of the same (device fields, grid, host copies, without kept snapshots)."""
-    peak = {n: int(subprocess.run([sys.executable, "-c", _PEAK_MEMORY, str(n), arch], check=True,
+    of the same (device fields, grid, host copies, without kept snapshots). Each N runs
+    twice and the second counts: a process that compiles peaks with the compiler, and
+    Taichi writes its offline kernel cache when a process ends, so the first fills it."""
+    def peak_rss(n: int) -> int:
+        return int(subprocess.run([sys.executable, "-c", _PEAK_MEMORY, str(n), arch], check=True,
                                   capture_output=True, text=True).stdout.split()[-1])
-            for n in (min(sizes), max(sizes))}
+
+    peak = {n: [peak_rss(n) for _ in range(2)][-1] for n in (min(sizes), max(sizes))}
     lo, hi = sorted(peak)
     estimate = [run_memory_bytes(load_scenario(None, [f"chaff.count={n}"]), False, 0) for n in (lo, hi)]
     return {"peak_rss_bytes": peak, "measured": (peak[hi] - peak[lo]) / (hi - lo),
