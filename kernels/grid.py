@@ -64,16 +64,28 @@ class HashGrid:
         self.sorted_pos = ti.Vector.field(3, dtype, shape=n, layout=ti.Layout.SOA)
         self.set_run_axis(0, 1)
 
-    def set_run_axis(self, axis: int, run_cells: int) -> int:
-        """The run axis (0, 1, 2 for x, y, z; the other two follow in their order) and its
-        cells per cell size: ``run_cells``, or as many as the table has bits for (4
-        buckets along each other axis). Returns the number of cells set."""
+    def fit_run_cells(self, run_cells: int) -> int:
+        """``run_cells``, or as many as the table has bits for (4 buckets along each other
+        axis)."""
         k = max(1, run_cells)
         while k > 1 and run_bits(k) + 4 > self.bits:
             k -= 1
+        return k
+
+    def set_run_axis(self, axis: int, run_cells: int) -> int:
+        """The run axis (0, 1, 2 for x, y, z; the other two follow in their order) and its
+        cells per cell size (``fit_run_cells``), for the builds from now on. Returns the
+        number of cells set."""
+        k = self.fit_run_cells(run_cells)
         self.axes[None] = [axis] + [a for a in range(3) if a != axis]
         self.run_cells[None] = k
         return k
+
+    @ti.func
+    def use_run_axis(self, axis, k):
+        """``set_run_axis`` within a kernel, before its build (k already fitted)."""
+        self.axes[None] = ti.Vector([axis, 1 if axis == 0 else 0, 1 if axis == 2 else 2])
+        self.run_cells[None] = k
 
     @ti.func
     def hash(self, c):

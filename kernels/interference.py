@@ -15,6 +15,10 @@ from taichi_chaff.kernels.trig import acos_unit
 BRANCH_SMOOTH, BRANCH_PRINTED = 0, 1
 COMBINE_STRONGEST, COMBINE_SUM, COMBINE_PRODUCT = 0, 1, 2
 BATCH = 32  # entries that passed the cheap tests, evaluated together
+# Candidates per chaff that switch the grid to the stack's layout, and back (the stack's
+# cells pay where the scan costs, and cost rows where the cloud is sparse:
+# docs/performance.md, "Along the stack: the grid's run axis")
+DENSE_FROM, DENSE_UNTIL = 64, 16
 
 
 @ti.func
@@ -101,6 +105,28 @@ class InterferenceStage:
         self.Params = ti.types.struct(radius=rt.float, cutoff=rt.float, s_ref=rt.float,
                                       k_lift=rt.float, min_factor=rt.float, wind=rt.vec3)
         self.params = self.Params.field(shape=())
+        self.stack = ti.Vector.field(2, ti.i32, shape=())  # the stack's run axis and cells
+        self.scanned = ti.field(ti.i64, shape=())  # candidates the last pass scanned
+
+    def set_stack(self, axis: int, run_cells: int) -> None:
+        """The grid's layout while the cloud is dense: run axis ``axis`` with ``run_cells``
+        cells per cutoff. A run starts with it."""
+        self.stack[None] = [axis, self.grid.set_run_axis(axis, run_cells)]
+        self.scanned[None] = 0
+
+    @ti.func
+    def pick_layout(self):
+        """The stack's layout for the next build when the last pass scanned more than
+        DENSE_FROM candidates per chaff, the plain one (x first, cells of the cutoff) when
+        it scanned fewer than DENSE_UNTIL: a serial top-level loop, before the build."""
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            per_chaff = self.scanned[None] / self.chaff.n
+            if self.grid.run_cells[None] == 1 and per_chaff > DENSE_FROM:
+                self.grid.use_run_axis(self.stack[None][0], self.stack[None][1])
+            elif self.grid.run_cells[None] > 1 and per_chaff < DENSE_UNTIL:
+                self.grid.use_run_axis(0, 1)
+            self.scanned[None] = 0
 
     @ti.func
     def add_wakes(self, p: ti.template(), acc, buf, nb, j, xj, nv, nd_j, branch: ti.template(),
@@ -173,11 +199,13 @@ class InterferenceStage:
                 c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - around)
                 c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + around)
                 nx = c_hi[0] - c_lo[0] + 1
+                spanned = 0
                 for cy, cz in ti.ndrange((c_lo[1], c_hi[1] + 1), (c_lo[2], c_hi[2] + 1)):
                     c = ti.Vector([c_lo[0], cy, cz])
                     ns = grid.run_spans(c, nx)
                     for sp in range(ns):
                         e_lo, e_hi = grid.run_span(c, nx, sp, ns)
+                        spanned += e_hi - e_lo
                         for e in range(e_lo, e_hi):
                             if ti.static(combine == COMBINE_PRODUCT):
                                 if acc == 0.0:
@@ -195,6 +223,7 @@ class InterferenceStage:
                                 acc = self.add_wakes(p, acc, buf, nb, j, xj, nv, nd_j, branch, combine)
                                 nb = 0
                 acc = self.add_wakes(p, acc, buf, nb, j, xj, nv, nd_j, branch, combine)
+                self.scanned[None] += spanned
                 if ti.static(combine == COMBINE_STRONGEST):
                     ax = 1.0 - acc
                 elif ti.static(combine == COMBINE_PRODUCT):
@@ -206,6 +235,7 @@ class InterferenceStage:
 
     @ti.kernel
     def refresh(self, inv_cell: float, branch: ti.template(), combine: ti.template()):
+        self.pick_layout()
         self.grid.fill(self.chaff.pos, inv_cell)
         self.factors(inv_cell, branch, combine)
 
@@ -215,6 +245,7 @@ class InterferenceStage:
                      euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
                      plate: ti.template()):
         """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
+        self.pick_layout()
         self.grid.fill(self.chaff.pos, inv_cell)
         self.factors(inv_cell, branch, combine)
         self.chaff.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)

@@ -507,3 +507,22 @@ def test_default_run_is_finite_and_interference_changes_the_extents():
     # With "strongest", a_x' = 1 - max(c, 0) <= 1 for every chaff: drag is never above
     # the isolated value, so the cloud keeps more of the carrier's speed along x.
     assert on.extents["cx"][-1] > off.extents["cx"][-1]
+
+
+def test_grid_runs_along_the_stack_while_the_cloud_is_dense(sims):
+    """The pass switches the grid to the stack's layout (y first, cells of 2 R along it)
+    where it scans many candidates per chaff and back where it scans few; the factors
+    match the brute force in both."""
+    sim = sims.get()
+    dense = random_cloud(11, side=0.2)
+    sparse = CloudState(**{**vars(dense), "pos": dense.pos * 500.0})
+    for st, run_cells in ((sparse, 1), (dense, 5), (sparse, 1)):
+        sim.set_state(st)
+        sim.refresh()  # the pass that measures the density ...
+        ax, _ = kernel_factors(sim, st)  # ... and the one whose layout follows it
+        assert sim.grid.run_cells[None] == run_cells
+        np.testing.assert_allclose(ax, oracle(st, sim.scenario)[0], rtol=0, atol=1e-6)
+    sim.set_state(dense)
+    sim.refresh()
+    sim.refresh()
+    assert tuple(sim.grid.axes[None]) == (1, 0, 2)

@@ -155,11 +155,11 @@ class Simulation:
         combine = {"strongest": COMBINE_STRONGEST, "sum": COMBINE_SUM,
                    "product": COMBINE_PRODUCT}[cfg.combine]
         self.wake_args = (1.0 / cutoff, branch, combine)  # the grid's cell is the cutoff
-        # ... and about 2 R (the radius of the cylinder the wakes come from) along the axis
-        # nearest the launch stack, the line the dense phase's foils lie on
-        # (docs/performance.md, "The dense phase")
+        # ... and, while the cloud is dense, about 2 R (the radius of the cylinder the
+        # wakes come from) along the axis nearest the launch stack, the line the dense
+        # phase's foils lie on (docs/performance.md, "The dense phase")
         stack_axis = int(np.argmax(np.abs(sc.launcher.direction)))
-        self.grid.set_run_axis(stack_axis, int(cfg.cutoff_radii // 2))
+        self.wakes.set_stack(stack_axis, int(cfg.cutoff_radii // 2))
 
     def refresh(self) -> None:
         """Refresh the interference factors now, from the current state."""
