@@ -49,7 +49,7 @@ class HashGrid:
         self.serial = serial
         self.table_size = table_size
         self.bits = table_bits(table_size)
-        self.axes = ti.Vector.field(3, ti.i32, shape=())  # the grid's axis order, run axis first
+        self.run_axis = ti.field(ti.i32, shape=())  # 0, 1, 2: the other two follow in order
         self.run_cells = ti.field(ti.i32, shape=())  # cells per cell size along the run axis
         self.axis_bits = ti.Vector.field(3, ti.i32, shape=())  # the table's bits per axis
         self.cell_lo = ti.Vector.field(3, ti.i32, shape=())  # range of the occupied cells
@@ -77,15 +77,8 @@ class HashGrid:
         cells per cell size (``fit_run_cells``), for the builds from now on. Returns the
         number of cells set."""
         k = self.fit_run_cells(run_cells)
-        self.axes[None] = [axis] + [a for a in range(3) if a != axis]
-        self.run_cells[None] = k
+        self.run_axis[None], self.run_cells[None] = axis, k
         return k
-
-    @ti.func
-    def use_run_axis(self, axis, k):
-        """``set_run_axis`` within a kernel, before its build (k already fitted)."""
-        self.axes[None] = ti.Vector([axis, 1 if axis == 0 else 0, 1 if axis == 2 else 2])
-        self.run_cells[None] = k
 
     @ti.func
     def hash(self, c):
@@ -128,10 +121,11 @@ class HashGrid:
 
     @ti.func
     def cell_of(self, x, inv_cell):
-        """The cell of the point x, in the grid's axis order (``set_run_axis``)."""
-        a = self.axes[None]
-        xa = ti.Vector([ti.select(a[i] == 0, x[0], ti.select(a[i] == 1, x[1], x[2]))
-                        for i in ti.static(range(3))])
+        """The cell of the point x, in the grid's axis order: the run axis, then the other
+        two in their order (``set_run_axis``)."""
+        a = self.run_axis[None]
+        xa = ti.Vector([ti.select(a == 0, x[0], ti.select(a == 1, x[1], x[2])),
+                        ti.select(a == 0, x[1], x[0]), ti.select(a == 2, x[1], x[2])])
         xa[0] *= self.run_cells[None]
         return ti.cast(ti.floor(xa * inv_cell), ti.i32)
 

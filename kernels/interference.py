@@ -111,7 +111,9 @@ class InterferenceStage:
     def set_stack(self, axis: int, run_cells: int) -> None:
         """The grid's layout while the cloud is dense: run axis ``axis`` with ``run_cells``
         cells per cutoff. A run starts with it."""
-        self.stack[None] = [axis, self.grid.set_run_axis(axis, run_cells)]
+        k = self.grid.fit_run_cells(run_cells)
+        axis = axis if k > 1 else 0  # no finer cells: the plain layout throughout
+        self.stack[None] = [axis, self.grid.set_run_axis(axis, k)]
         self.scanned[None] = 0
 
     @ti.func
@@ -123,9 +125,10 @@ class InterferenceStage:
         for _ in range(1):
             per_chaff = self.scanned[None] / self.chaff.n
             if self.grid.run_cells[None] == 1 and per_chaff > DENSE_FROM:
-                self.grid.use_run_axis(self.stack[None][0], self.stack[None][1])
+                self.grid.run_axis[None] = self.stack[None][0]
+                self.grid.run_cells[None] = self.stack[None][1]
             elif self.grid.run_cells[None] > 1 and per_chaff < DENSE_UNTIL:
-                self.grid.use_run_axis(0, 1)
+                self.grid.run_axis[None], self.grid.run_cells[None] = 0, 1
             self.scanned[None] = 0
 
     @ti.func

@@ -185,7 +185,7 @@ def test_long_stack_gets_the_bits_along_it_and_stays_exact(bench):
     assert cnt.mean() > 90
     assert tuple(bench.grids[SMALL_TABLE].axis_bits[None]) == (2, 2, 2)
     assert tuple(bench.grids[LARGE_TABLE].axis_bits[None]) == (5, 5, 5)
-    assert tuple(bench.grids[REFINED].axes[None]) == (1, 0, 2)
+    assert bench.grids[REFINED].run_axis[None] == 1  # axes (y, x, z)
     assert tuple(bench.grids[REFINED].axis_bits[None]) == (7, 4, 4)
     # 60 m long (the 1e5-foil stack is 20 m): 389 cells + 5 need 9 bits along y, which
     # come first; the default split (5, 5, 5) would fold the stack 12 times onto itself.
@@ -231,7 +231,8 @@ def test_layout_is_a_permutation_sorted_by_id_in_each_bucket(bench, table, cloud
     # Stored cell = floor(x / h) in the grid's axis order, run_cells times finer along the
     # run axis (h = 0.25 is binary-exact; for h = CUTOFF the random points are nowhere
     # near a face at the ulp level).
-    axes, run_cells = [int(a) for a in grid.axes[None]], grid.run_cells[None]
+    run, run_cells = grid.run_axis[None], grid.run_cells[None]
+    axes = [run] + [a for a in range(3) if a != run]
     scale = np.array([run_cells, 1, 1]) / h
     np.testing.assert_array_equal(cells, np.floor(pts[:, axes] * scale).astype(np.int64))
     assert sorted(entries.tolist()) == list(range(N))  # a permutation of the ids

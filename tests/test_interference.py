@@ -525,4 +525,4 @@ def test_grid_runs_along_the_stack_while_the_cloud_is_dense(sims):
     sim.set_state(dense)
     sim.refresh()
     sim.refresh()
-    assert tuple(sim.grid.axes[None]) == (1, 0, 2)
+    assert sim.grid.run_axis[None] == 1  # axes (y, x, z)

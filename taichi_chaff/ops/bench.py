@@ -170,7 +170,10 @@ def memory_per_chaff(sizes: list[int], arch: str) -> dict:
         return int(subprocess.run([sys.executable, "-c", _PEAK_MEMORY, str(n), arch], check=True,
                                   capture_output=True, text=True).stdout.split()[-1])
 
-    peak = {n: [peak_rss(n) for _ in range(2)][-1] for n in (min(sizes), max(sizes))}
+    ends = (min(sizes), max(sizes))
+    for n in ends:
+        peak_rss(n)  # fills the kernel cache
+    peak = {n: peak_rss(n) for n in ends}
     lo, hi = sorted(peak)
     estimate = [run_memory_bytes(load_scenario(None, [f"chaff.count={n}"]), False, 0) for n in (lo, hi)]
     return {"peak_rss_bytes": peak, "measured": (peak[hi] - peak[lo]) / (hi - lo),
