@@ -35,6 +35,21 @@ def run_bits(run_cells: int) -> int:
     return max(2, (2 * run_cells).bit_length())
 
 
+@ti.func
+def mix3(a, b, c):
+    """A 32-bit hash of three integers: each times an odd constant, summed, then the
+    finaliser of MurmurHash3 (fmix32, Appleby 2011) so that every output bit depends on
+    every input bit."""
+    x = (ti.cast(a, ti.u32) * ti.u32(0x9E3779B1) + ti.cast(b, ti.u32) * ti.u32(0x85EBCA77)
+         + ti.cast(c, ti.u32) * ti.u32(0xC2B2AE3D))
+    x ^= x >> 16
+    x *= ti.u32(0x85EBCA6B)
+    x ^= x >> 13
+    x *= ti.u32(0xC2B2AE35)
+    x ^= x >> 16
+    return ti.cast(x, ti.i32)
+
+
 @ti.data_oriented
 class HashGrid:
     """``serial``: run the build's loops serially; default on the CPU backends, where
@@ -83,10 +98,18 @@ class HashGrid:
     @ti.func
     def hash(self, c):
         """Bucket of a cell: the low bits of each coordinate (two's complement), as many
-        along each axis as the last build's ``layout`` chose."""
+        along each axis as the last build's ``layout`` chose, with the bits across the
+        run axis above their lowest two flipped by a hash of the bits that folding drops
+        (c >> bits). A cloud wider than the table then spreads over it instead of
+        folding a dense region onto itself. The lowest two bits across the run axis and
+        the run axis's own bits are untouched, so the cells a query visits stay in
+        distinct buckets and a run within one block of 2^bits cells along the run axis
+        stays one span."""
         b = self.axis_bits[None]
-        return ((c[0] & ((1 << b[0]) - 1)) | ((c[1] & ((1 << b[1]) - 1)) << b[0])
-                | ((c[2] & ((1 << b[2]) - 1)) << (b[0] + b[1])))
+        low = ((c[0] & ((1 << b[0]) - 1)) | ((c[1] & ((1 << b[1]) - 1)) << b[0])
+               | ((c[2] & ((1 << b[2]) - 1)) << (b[0] + b[1])))
+        mask = (((1 << (b[1] - 2)) - 1) << (b[0] + 2)) | (((1 << (b[2] - 2)) - 1) << (b[0] + b[1] + 2))
+        return low ^ (mix3(c[0] >> b[0], c[1] >> b[1], c[2] >> b[2]) & mask)
 
     @ti.func
     def layout(self):
@@ -132,17 +155,20 @@ class HashGrid:
     @ti.func
     def run_spans(self, c, nx):
         """Number of entry spans holding the run of cells c + (0..nx-1, 0, 0) along the run
-        axis, nx <= 2 run_cells + 1: one when their buckets are consecutive (no wrap), else nx."""
-        b0 = self.hash(c)
-        b1 = self.hash(c + ti.Vector([nx - 1, 0, 0]))
-        return 1 if b1 == b0 + nx - 1 else nx
+        axis, nx <= 2 run_cells + 1 <= 2^bits along it: one within a block of 2^bits cells,
+        two when the run crosses into the next block (``hash``)."""
+        b0 = self.axis_bits[None][0]
+        return 1 + ti.select((c[0] & ((1 << b0) - 1)) + nx > (1 << b0), 1, 0)
 
     @ti.func
     def run_span(self, c, nx, sp, nspans):
-        """Entry range [lo, hi) of span ``sp`` of the run of nx cells from cell c."""
-        b = self.hash(c + ti.Vector([sp, 0, 0]))  # sp = 0 when the run is one span
-        width = nx if nspans == 1 else 1
-        return self.start[b], self.start[b + width]
+        """Entry range [lo, hi) of span ``sp`` of the run of nx cells from cell c: the
+        run's cells up to the block's end, then those beyond it."""
+        b0 = self.axis_bits[None][0]
+        first = ti.select(nspans == 1, nx, (1 << b0) - (c[0] & ((1 << b0) - 1)))
+        skip = ti.select(sp == 0, 0, first)
+        b = self.hash(c + ti.Vector([skip, 0, 0]))
+        return self.start[b], self.start[b + ti.select(sp == 0, first, nx - first)]
 
     @ti.func
     def fill(self, pos: ti.template(), inv_cell):

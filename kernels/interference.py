@@ -15,6 +15,9 @@ from taichi_chaff.kernels.trig import acos_unit
 BRANCH_SMOOTH, BRANCH_PRINTED = 0, 1
 COMBINE_STRONGEST, COMBINE_SUM, COMBINE_PRODUCT = 0, 1, 2
 BATCH = 32  # entries that passed the cheap tests, evaluated together
+# A lead wake's c, evaluated outside the scan, may differ from the scan's value by
+# rounding: it is trusted only this far from a decision (1e-4 covers f32's few ulp)
+LEAD_MARGIN = 1e-4
 # Candidates per chaff that switch the grid to the stack's layout, and back (the stack's
 # cells pay where the scan costs, and cost rows where the cloud is sparse:
 # docs/performance.md, "Along the stack: the grid's run axis")
@@ -107,37 +110,82 @@ class InterferenceStage:
         self.params = self.Params.field(shape=())
         self.stack = ti.Vector.field(2, ti.i32, shape=())  # the stack's run axis and cells
         self.scanned = ti.field(ti.i64, shape=())  # candidates the last pass scanned
+        self.scans = ti.field(ti.i32, shape=())  # chaffs whose last pass queried the grid
+        # Normals and grounded flags in the grid's entry order, gathered after each build,
+        # so that the candidates of a query read contiguous memory, as its positions do
+        self.sorted_normal = ti.Vector.field(3, rt.float, shape=chaff.n, layout=ti.Layout.SOA)
+        self.sorted_grounded = ti.field(ti.i32, shape=chaff.n)
+        # The wake that decided each chaff's last factor (``lead_wake``), -1 for none
+        self.lead = ti.field(ti.i32, shape=chaff.n)
+        self.lead.fill(-1)
 
     def set_stack(self, axis: int, run_cells: int) -> None:
         """The grid's layout while the cloud is dense: run axis ``axis`` with ``run_cells``
-        cells per cutoff. A run starts with it."""
+        cells per cutoff. A run starts with it, and with no lead wakes."""
         k = self.grid.fit_run_cells(run_cells)
         axis = axis if k > 1 else 0  # no finer cells: the plain layout throughout
         self.stack[None] = [axis, self.grid.set_run_axis(axis, k)]
         self.scanned[None] = 0
+        self.scans[None] = 0
+        self.lead.fill(-1)
 
     @ti.func
     def pick_layout(self):
         """The stack's layout for the next build when the last pass scanned more than
-        DENSE_FROM candidates per chaff, the plain one (x first, cells of the cutoff) when
-        it scanned fewer than DENSE_UNTIL: a serial top-level loop, before the build."""
+        DENSE_FROM candidates per chaff that queried the grid, the plain one (x first, cells of the
+        cutoff) when fewer than DENSE_UNTIL: a serial top-level loop, before the build."""
         ti.loop_config(serialize=True)
         for _ in range(1):
-            per_chaff = self.scanned[None] / self.chaff.n
+            per_chaff = self.scanned[None] / ti.max(self.scans[None], 1)
             if self.grid.run_cells[None] == 1 and per_chaff > DENSE_FROM:
                 self.grid.run_axis[None] = self.stack[None][0]
                 self.grid.run_cells[None] = self.stack[None][1]
             elif self.grid.run_cells[None] > 1 and per_chaff < DENSE_UNTIL:
                 self.grid.run_axis[None], self.grid.run_cells[None] = 0, 1
             self.scanned[None] = 0
+            self.scans[None] = 0
 
     @ti.func
-    def add_wakes(self, p: ti.template(), acc, buf, nb, j, xj, nv, nd_j, branch: ti.template(),
-                  combine: ti.template()):
+    def sort_chaffs(self):
+        """sorted_normal, sorted_grounded from the grid just built: a top-level loop."""
+        for e in range(self.chaff.n):
+            k = self.grid.entries[e]
+            self.sorted_normal[e] = self.chaff.normal[k]
+            self.sorted_grounded[e] = self.chaff.grounded[k]
+
+    @ti.func
+    def contribution(self, p: ti.template(), a_l, d, nv, nd_j, nd_k):
+        """c_k = a_l s / s_ref of a chaff of normal nd_k at offset d from j (eqs. 33-40)."""
+        return a_l * overlap_area(d, nv, nd_j, nd_k, p.radius) / p.s_ref
+
+    @ti.func
+    def lead_wake(self, p: ti.template(), j, xj, nv, nd_j, branch: ti.template()):
+        """c of the wake that decided j's last factor (its factor 0 under ``product``, the
+        strongest under ``strongest``) if it still counts, else 0. A hint only: under
+        ``product`` a c >= 1 + LEAD_MARGIN gives the factor 0 whatever the other wakes,
+        and under ``strongest`` a scan skips the wakes that cannot beat
+        c (1 - LEAD_MARGIN) even at full overlap; either way the factor is the one a full
+        scan gives, bit for bit (docs/model.md, "Interference")."""
+        c = 0.0
+        k = self.lead[j]
+        if k >= 0:
+            d = self.chaff.pos[k] - xj
+            r = d.norm()
+            if k != j and self.chaff.grounded[k] == 0 and r < p.cutoff and d.dot(nv) > 0.0:
+                c = self.contribution(p, distance_factor(r / p.radius, p.cutoff / p.radius, branch),
+                                      d, nv, nd_j, self.chaff.normal[k])
+        return c
+
+    @ti.func
+    def add_wakes(self, p: ti.template(), acc, floor, buf, nb, j, xj, nv, nd_j,
+                  branch: ti.template(), combine: ti.template()):
         """acc (the strongest contribution so far, their sum, or the product of the 1 - c)
         with the wakes of the grid entries buf[:nb], in order: the exact tests, eq. (40)'s
-        a_l and the overlap area."""
-        chaff, grid = self.chaff, self.grid
+        a_l and the overlap area. Under ``strongest``, a wake that cannot beat the
+        larger of acc and ``floor`` (below the strongest c) is skipped. Under
+        ``strongest`` and ``product``, the wake that sets the strongest contribution or a
+        factor 0 becomes j's ``lead``."""
+        grid = self.grid
         q_cut = p.cutoff / p.radius
         full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
         for b in range(nb):
@@ -148,22 +196,80 @@ class InterferenceStage:
             k = grid.entries[e]
             d = grid.sorted_pos[e] - xj
             r = d.norm()
-            if k != j and chaff.grounded[k] == 0 and r < p.cutoff:
+            if k != j and self.sorted_grounded[e] == 0 and r < p.cutoff:
                 a_l = distance_factor(r / p.radius, q_cut, branch)
                 # With `strongest`, skip (exactly) a neighbour that cannot beat the best so
-                # far even at full overlap (s <= pi R^2).
+                # far, or the floor, even at full overlap (s <= pi R^2).
                 worth = True
                 if ti.static(combine == COMBINE_STRONGEST):
-                    worth = a_l * full_bound > acc
+                    worth = a_l * full_bound > ti.max(acc, floor)
                 if worth:
-                    contrib = a_l * overlap_area(d, nv, nd_j, chaff.normal[k], p.radius) / p.s_ref
+                    contrib = self.contribution(p, a_l, d, nv, nd_j, self.sorted_normal[e])
                     if ti.static(combine == COMBINE_STRONGEST):
-                        acc = ti.max(acc, contrib)
+                        if contrib > acc:
+                            acc = contrib
+                            self.lead[j] = k
                     elif ti.static(combine == COMBINE_PRODUCT):
                         acc *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)  # each wake passes 1 - c
+                        if acc == 0.0:
+                            self.lead[j] = k
                     else:
                         acc += contrib
         return acc
+
+    @ti.func
+    def gather(self, p: ti.template(), acc, floor, j, xj, nv, nd_j, inv_cell,
+               branch: ti.template(), combine: ti.template()):
+        """acc of ``add_wakes``, from acc (and ``floor``), over the neighbours ahead of j
+        within the cutoff, and the entries scanned.
+
+        The cells a wake reaching j can lie in: the bounding box of the cylinder of radius
+        2R ahead of j to the cutoff (the exact tests), widened
+        against rounding, within the cells around j's that the cutoff reaches (run_cells
+        along the grid's run axis, 1 across it). Rows across the run axis, each a run of
+        cells along it (kernels/grid.py). The scan only applies the cheap tests, without
+        branching (about one candidate in six passes them in a dense cloud, which a
+        branch predicts badly), and collects the entries that pass in a buffer;
+        ``add_wakes`` evaluates a full buffer at a time (docs/performance.md, "The dense
+        phase")."""
+        grid = self.grid
+        apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
+        cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
+        cj = grid.cell_of(xj, inv_cell)
+        buf = ti.Vector([0] * BATCH, dt=ti.i32)
+        nb = 0
+        reach = p.cutoff * (1.0 + 1e-6) * nv
+        pad = 2.0 * p.radius * (1.0 + 1e-6)
+        around = ti.Vector([grid.run_cells[None], 1, 1])
+        c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - around)
+        c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + around)
+        nx = c_hi[0] - c_lo[0] + 1
+        spanned = 0
+        for cy, cz in ti.ndrange((c_lo[1], c_hi[1] + 1), (c_lo[2], c_hi[2] + 1)):
+            c = ti.Vector([c_lo[0], cy, cz])
+            ns = grid.run_spans(c, nx)
+            for sp in range(ns):
+                e_lo, e_hi = grid.run_span(c, nx, sp, ns)
+                spanned += e_hi - e_lo
+                for e in range(e_lo, e_hi):
+                    if ti.static(combine == COMBINE_PRODUCT):
+                        if acc == 0.0:
+                            break
+                    d = grid.sorted_pos[e] - xj
+                    along = d.dot(nv)
+                    r2 = d.norm_sqr()
+                    # Ahead, within the cutoff, and the centre lines less than 2R apart: the
+                    # projected discs have radii <= R, so they are apart beyond (eq. 35,
+                    # l <= 0).
+                    near = (along > 0.0) & (r2 < cut2) & (r2 - along * along < apart2)
+                    buf[nb] = e
+                    nb += ti.select(near, 1, 0)
+                    if nb == BATCH:
+                        acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch,
+                                             combine)
+                        nb = 0
+        acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch, combine)
+        return acc, spanned
 
     @ti.func
     def factors(self, inv_cell, branch: ti.template(), combine: ti.template()):
@@ -171,62 +277,39 @@ class InterferenceStage:
         1 / inv_cell (the build's own value, so that both place a point in the same
         cell): a top-level loop of the kernel that calls it.
 
-        The scan only applies the cheap tests, without branching (about one candidate in
-        six passes them in a dense cloud, which a branch predicts badly), and collects the
-        entries that pass in a buffer; ``add_wakes`` evaluates a full buffer at a time
-        (docs/performance.md, "The dense phase")."""
-        chaff, grid = self.chaff, self.grid
+        Under ``product`` and ``strongest``, the wake that decided the last factor
+        (``lead_wake``) is tried first: a chaff it still stops is done without a scan,
+        and most chaffs of a dense cloud are stopped so (docs/performance.md, "The lead
+        wake")."""
+        chaff = self.chaff
         ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
         for j in chaff.pos:
             p = self.params[None]
-            apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
-            cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
             ax = 1.0
             vr = chaff.vel[j] - p.wind
             if chaff.grounded[j] == 0 and vr.norm() > TINY:
                 nv = vr / vr.norm()
                 xj = chaff.pos[j]
                 nd_j = chaff.normal[j]
-                cj = grid.cell_of(xj, inv_cell)
-                acc = 1.0 if ti.static(combine == COMBINE_PRODUCT) else 0.0
-                buf = ti.Vector([0] * BATCH, dt=ti.i32)
-                nb = 0
-                # The cells a wake reaching j can lie in: the bounding box of the cylinder
-                # of radius 2R ahead of j to the cutoff (the exact tests), widened against
-                # rounding, within the cells around j's that the cutoff reaches (run_cells
-                # along the grid's run axis, 1 across it). Rows across the run axis, each
-                # a run of cells along it (kernels/grid.py).
-                reach = p.cutoff * (1.0 + 1e-6) * nv
-                pad = 2.0 * p.radius * (1.0 + 1e-6)
-                around = ti.Vector([grid.run_cells[None], 1, 1])
-                c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - around)
-                c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + around)
-                nx = c_hi[0] - c_lo[0] + 1
-                spanned = 0
-                for cy, cz in ti.ndrange((c_lo[1], c_hi[1] + 1), (c_lo[2], c_hi[2] + 1)):
-                    c = ti.Vector([c_lo[0], cy, cz])
-                    ns = grid.run_spans(c, nx)
-                    for sp in range(ns):
-                        e_lo, e_hi = grid.run_span(c, nx, sp, ns)
-                        spanned += e_hi - e_lo
-                        for e in range(e_lo, e_hi):
-                            if ti.static(combine == COMBINE_PRODUCT):
-                                if acc == 0.0:
-                                    break
-                            d = grid.sorted_pos[e] - xj
-                            along = d.dot(nv)
-                            r2 = d.norm_sqr()
-                            # Ahead, within the cutoff, and the centre lines less than 2R
-                            # apart: the projected discs have radii <= R, so they are
-                            # apart beyond (eq. 35, l <= 0).
-                            near = (along > 0.0) & (r2 < cut2) & (r2 - along * along < apart2)
-                            buf[nb] = e
-                            nb += ti.select(near, 1, 0)
-                            if nb == BATCH:
-                                acc = self.add_wakes(p, acc, buf, nb, j, xj, nv, nd_j, branch, combine)
-                                nb = 0
-                acc = self.add_wakes(p, acc, buf, nb, j, xj, nv, nd_j, branch, combine)
-                self.scanned[None] += spanned
+                acc, spanned, queried = 0.0, 0, 1
+                if ti.static(combine == COMBINE_SUM):
+                    acc, spanned = self.gather(p, acc, 0.0, j, xj, nv, nd_j, inv_cell, branch,
+                                               combine)
+                else:
+                    lead = self.lead_wake(p, j, xj, nv, nd_j, branch)
+                    if ti.static(combine == COMBINE_STRONGEST):
+                        self.lead[j] = -1  # until the scan finds one
+                        acc, spanned = self.gather(p, acc, lead * (1.0 - LEAD_MARGIN), j, xj, nv,
+                                                   nd_j, inv_cell, branch, combine)
+                    elif lead < 1.0 + LEAD_MARGIN:
+                        self.lead[j] = -1
+                        acc, spanned = self.gather(p, 1.0, 0.0, j, xj, nv, nd_j, inv_cell, branch,
+                                                   combine)
+                    else:  # under product, the lead stops j: the factor 0
+                        queried = 0
+                if queried:
+                    self.scanned[None] += spanned
+                    self.scans[None] += 1
                 if ti.static(combine == COMBINE_STRONGEST):
                     ax = 1.0 - acc
                 elif ti.static(combine == COMBINE_PRODUCT):
@@ -240,6 +323,7 @@ class InterferenceStage:
     def refresh(self, inv_cell: float, branch: ti.template(), combine: ti.template()):
         self.pick_layout()
         self.grid.fill(self.chaff.pos, inv_cell)
+        self.sort_chaffs()
         self.factors(inv_cell, branch, combine)
 
     @ti.kernel
@@ -250,5 +334,6 @@ class InterferenceStage:
         """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
         self.pick_layout()
         self.grid.fill(self.chaff.pos, inv_cell)
+        self.sort_chaffs()
         self.factors(inv_cell, branch, combine)
         self.chaff.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)

@@ -408,6 +408,42 @@ def test_refresh_schedule_every_step_then_every_k(sims):
     assert seen == list(range(20)) + list(range(24, 100, 8))
 
 
+@pytest.mark.parametrize("overrides", [(), SMOOTH_STRONGEST], ids=["product", "strongest"])
+def test_lead_wakes_are_hints_that_change_no_factor(sims, overrides):
+    """Each chaff first tries the wake that decided its last factor (``lead_wake``): under
+    `product` one whose factor is 0 stops it without a scan, under `strongest` the
+    maximum starts from it. Whatever the leads hold (none, the last pass's, random ids,
+    j itself among them), the factors are bit for bit the same and match the brute
+    force; on the launch stack, where the foils lie 0.2 mm apart, the last pass's leads
+    spare most chaffs the scan."""
+    from taichi_chaff.physics.launcher import initial_cloud
+
+    sim = sims.get(*overrides)
+    wakes, rng = sim.wakes, np.random.default_rng(5)
+    for name, st in (("stack", initial_cloud(sim.scenario)), ("dense", random_cloud(11, side=0.2))):
+        sim.set_state(st)
+        sim.refresh()
+        sim.refresh()  # the layout settles on the stack's
+        got = {}
+        for leads in ("none", "last", "random", "self"):
+            if leads == "none":
+                wakes.lead.fill(-1)
+            elif leads == "random":
+                wakes.lead.from_numpy(rng.integers(-1, NK, NK).astype(np.int32))
+            elif leads == "self":
+                wakes.lead.from_numpy(np.arange(NK, dtype=np.int32))
+            sim.refresh()
+            assert sim.grid.run_cells[None] == 5, (name, leads)  # one layout: one order
+            got[leads] = sim.fields.ax.to_numpy(), wakes.scans[None]
+        ref = got["none"][0]
+        for leads in ("last", "random", "self"):
+            np.testing.assert_array_equal(got[leads][0], ref, err_msg=f"{name}, {leads} leads")
+        np.testing.assert_allclose(ref, oracle(st, sim.scenario)[0], rtol=0, atol=1e-6)
+        if name == "stack" and not overrides:
+            assert np.mean(ref == 0.0) > 0.7  # stopped by a foil in front
+            assert got["last"][1] < 0.35 * got["none"][1], got  # ... without a scan
+
+
 def test_factors_independent_of_table_size(sims):
     st = random_cloud(13)
     ref, _ = kernel_factors(sims.get(*SMOOTH_STRONGEST), st)
