@@ -147,7 +147,9 @@ class InterferenceStage:
 
     @ti.func
     def sort_chaffs(self):
-        """sorted_normal, sorted_grounded from the grid just built: a top-level loop."""
+        """sorted_normal, sorted_grounded from the grid just built: a top-level loop, serial
+        where the grid's build is (kernels/grid.py)."""
+        ti.loop_config(serialize=ti.static(self.grid.serial))
         for e in range(self.chaff.n):
             k = self.grid.entries[e]
             self.sorted_normal[e] = self.chaff.normal[k]
