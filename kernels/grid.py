@@ -6,14 +6,16 @@ coordinates), in the grid's axis order: the run axis first, whose cells are
 (``set_run_axis``; the interference grid's run axis is that of the launch stack, a line
 of foils: its cells across the line cost nothing). Cells are folded into a fixed table
 of 2^bits buckets by keeping the low bits of each cell coordinate, the run axis in the
-lowest, so any cloud extent fits and a run of cells along it is one contiguous span of
-entries. How many of the bits go to each axis is chosen at each build from the range
-of occupied cells along it (``layout``), so that a long stack is not folded onto itself
-while the table has bits to spare. With at least 2 run_cells + 1 buckets along the
-run axis and 4 along the others, the cells a query visits (2 run_cells + 1 along the
-run axis, 3 across it) fall in distinct buckets, and a point within the cutoff always
-lies in one of them, so a distance test alone is exact: entries of far cells that share
-a bucket fail it. Build: cells and their range, layout, count per bucket, serial prefix
+lowest, so any cloud extent fits and a run of cells along it within a block of 2^bits
+cells is one contiguous span of entries. How many of the bits go to each axis is chosen
+at each build from the range of occupied cells along it (``layout``), so that a long
+stack is not folded onto itself while the table has bits to spare; where the cloud is
+wider than that, a hash of the dropped high bits scatters the far cells (``hash``),
+which a regular folding would stack onto the dense ones. With at least 2 run_cells + 1
+buckets along the run axis and 4 along the others, the cells a query visits (2
+run_cells + 1 along the run axis, 3 across it) fall in distinct buckets, and a point
+within the cutoff always lies in one of them, so a distance test alone is exact:
+entries of far cells that share a bucket fail it. Build: cells and their range, layout, count per bucket, serial prefix
 sum, scatter, each bucket sorted by point id (so the layout, and everything read from
 it, is deterministic), then positions are gathered in that order so that a query reads
 contiguous memory.
@@ -108,7 +110,8 @@ class HashGrid:
         b = self.axis_bits[None]
         low = ((c[0] & ((1 << b[0]) - 1)) | ((c[1] & ((1 << b[1]) - 1)) << b[0])
                | ((c[2] & ((1 << b[2]) - 1)) << (b[0] + b[1])))
-        mask = (((1 << (b[1] - 2)) - 1) << (b[0] + 2)) | (((1 << (b[2] - 2)) - 1) << (b[0] + b[1] + 2))
+        mask = ((((1 << (b[1] - 2)) - 1) << (b[0] + 2))
+                | (((1 << (b[2] - 2)) - 1) << (b[0] + b[1] + 2)))
         return low ^ (mix3(c[0] >> b[0], c[1] >> b[1], c[2] >> b[2]) & mask)
 
     @ti.func

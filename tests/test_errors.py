@@ -162,8 +162,9 @@ def test_memory_grows_with_precision_count_and_snapshots():
     assert resources.grid_bytes(isolated) == 0 < resources.grid_bytes(f64)
 
 
-# Bytes of the Taichi fields of a 100-chaff Simulation against the counts, in a fresh
-# interpreter per precision (the suite's Taichi runtime stays in double precision).
+# Bytes of the Taichi fields of a 100-chaff Simulation (its chaffs, its grid and
+# interference stage) against the counts, in a fresh interpreter per precision (the
+# suite's Taichi runtime stays in double precision).
 FIELD_BYTES = """
 import json, sys
 import taichi as ti
@@ -182,7 +183,7 @@ print(json.dumps({
     "fields": nbytes(sim.fields),
     "counted_fields": 100 * resources.chaff_field_bytes(sc.numerics.precision)
                       + resources.table_bytes(sc),
-    "grid": nbytes(sim.grid), "counted_grid": resources.grid_bytes(sc),
+    "grid": nbytes(sim.grid) + nbytes(sim.wakes), "counted_grid": resources.grid_bytes(sc),
 }))
 """
 

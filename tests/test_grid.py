@@ -196,6 +196,23 @@ def test_long_stack_gets_the_bits_along_it_and_stays_exact(bench):
     assert tuple(bench.grids[REFINED].axis_bits[None]) == (11, 2, 2)
 
 
+def test_far_clumps_do_not_fold_onto_each_other(bench):
+    # Two clumps of 3 x 3 x 3 cells, 2^20 cells apart along y: the table (15 bits) has
+    # no room for that range, and keeping only the low bits of the coordinates would
+    # put both in the same buckets, every entry beside those of the other clump. The
+    # hash of the dropped bits (``HashGrid.hash``) sends the far clump elsewhere.
+    rng = np.random.default_rng(21)
+    pts = CUTOFF * rng.uniform(0.0, 3.0, (N, 3))
+    pts[N // 2:, 1] += CUTOFF * 2**20
+    check_against_brute(bench, pts, CUTOFF, CUTOFF)
+    grid = bench.grids[LARGE_TABLE]
+    assert grid.axis_bits[None][1] > 2  # bits across the run axis to hash into
+    bucket, cell = grid.bucket.to_numpy(), grid.cell.to_numpy()
+    clump = np.arange(N) >= N // 2
+    assert len(set(bucket[clump]) & set(bucket[~clump])) == 0
+    assert len({tuple(c) for c in cell}) == 54  # each clump in its 27 cells
+
+
 def test_all_points_in_one_cell(bench):
     # 100 points in the single cell (-1, 2, -5) (coordinates in [c h, (c+1) h)),
     # the other 629 spread 3 m apart far away (no neighbours, but sharing buckets).

@@ -40,15 +40,16 @@ def table_bytes(sc: Scenario) -> int:
 
 
 def grid_bytes(sc: Scenario) -> int:
-    """Device bytes of the neighbour grid; zero when there is none."""
+    """Device bytes of the neighbour grid and the interference stage; zero when there is none."""
     from taichi_chaff.physics.interference import table_size
 
     if not (sc.interference.enabled and sc.aero.enabled):  # as Simulation builds it
         return 0
     n, buckets = sc.chaff.count, table_size(sc.interference, sc.chaff.count)
     # HashGrid: cell (3 i32), bucket, entries (i32), sorted_pos (3 floats) per chaff;
-    # count, start (i32) per bucket, plus start's end
-    return n * (5 * I32 + 3 * float_bytes(sc.numerics.precision)) + (2 * buckets + 1) * I32
+    # count, start (i32) per bucket, plus start's end. InterferenceStage: sorted_normal
+    # (3 floats), sorted_grounded, lead (i32) per chaff
+    return n * (7 * I32 + 6 * float_bytes(sc.numerics.precision)) + (2 * buckets + 1) * I32
 
 
 def host_bytes(precision: str) -> int:
