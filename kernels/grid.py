@@ -15,10 +15,10 @@ which a regular folding would stack onto the dense ones. With at least 2 run_cel
 buckets along the run axis and 4 along the others, the cells a query visits (2
 run_cells + 1 along the run axis, 3 across it) fall in distinct buckets, and a point
 within the cutoff always lies in one of them, so a distance test alone is exact:
-entries of far cells that share a bucket fail it. Build: cells and their range, layout, count per bucket, serial prefix
-sum, scatter, each bucket sorted by point id (so the layout, and everything read from
-it, is deterministic), then positions are gathered in that order so that a query reads
-contiguous memory.
+entries of far cells that share a bucket fail it. Build: cells and their range,
+layout, count per bucket, serial prefix sum, scatter, each bucket sorted by point id
+(so the layout, and everything read from it, is deterministic), then positions are
+gathered in that order so that a query reads contiguous memory.
 """
 
 import taichi as ti
