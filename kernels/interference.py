@@ -132,8 +132,9 @@ class InterferenceStage:
     @ti.func
     def pick_layout(self):
         """The stack's layout for the next build when the last pass scanned more than
-        DENSE_FROM candidates per chaff that queried the grid, the plain one (x first, cells of the
-        cutoff) when fewer than DENSE_UNTIL: a serial top-level loop, before the build."""
+        DENSE_FROM candidates per chaff that queried the grid, the plain one (x first,
+        cells of the cutoff) when fewer than DENSE_UNTIL: a serial top-level loop, before
+        the build."""
         ti.loop_config(serialize=True)
         for _ in range(1):
             per_chaff = self.scanned[None] / ti.max(self.scans[None], 1)
@@ -281,8 +282,8 @@ class InterferenceStage:
 
         Under ``product`` and ``strongest``, the wake that decided the last factor
         (``lead_wake``) is tried first: a chaff it still stops is done without a scan,
-        and most chaffs of a dense cloud are stopped so (docs/performance.md, "The lead
-        wake")."""
+        and most chaffs of a dense cloud are stopped so (docs/performance.md, "Spread cells
+        and lead wakes")."""
         chaff = self.chaff
         ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
         for j in chaff.pos:
