@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -164,16 +165,21 @@ def memory_per_chaff(sizes: list[int], arch: str) -> dict:
     the growth from the smallest to the largest N (which leaves out what does not
     scale: Python, Taichi, compiled kernels); against ``driver.resources``' estimate
     of the same (device fields, grid, host copies, without kept snapshots). Each N runs
-    twice and the second counts: a process that compiles peaks with the compiler, and
-    Taichi writes its offline kernel cache when a process ends, so the first fills it."""
-    def peak_rss(n: int) -> int:
-        return int(subprocess.run([sys.executable, "-c", _PEAK_MEMORY, str(n), arch], check=True,
-                                  capture_output=True, text=True).stdout.split()[-1])
+    twice, with a kernel cache of its own, and the second counts: a process that
+    compiles peaks with the compiler, and Taichi writes its offline kernel cache when a
+    process ends, so the first fills it (the user's cache may be past Taichi's size
+    limit, and evict kernels at each exit: docs/performance.md, "Large N")."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": cache}
 
-    ends = (min(sizes), max(sizes))
-    for n in ends:
-        peak_rss(n)  # fills the kernel cache
-    peak = {n: peak_rss(n) for n in ends}
+        def peak_rss(n: int) -> int:
+            return int(subprocess.run([sys.executable, "-c", _PEAK_MEMORY, str(n), arch], check=True,
+                                      capture_output=True, text=True, env=env).stdout.split()[-1])
+
+        ends = (min(sizes), max(sizes))
+        for n in ends:
+            peak_rss(n)  # fills the kernel cache
+        peak = {n: peak_rss(n) for n in ends}
     lo, hi = sorted(peak)
     estimate = [run_memory_bytes(load_scenario(None, [f"chaff.count={n}"]), False, 0) for n in (lo, hi)]
     return {"peak_rss_bytes": peak, "measured": (peak[hi] - peak[lo]) / (hi - lo),
