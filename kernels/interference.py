@@ -157,6 +157,12 @@ class InterferenceStage:
             self.sorted_grounded[e] = self.chaff.grounded[k]
 
     @ti.func
+    def counts(self, p: ti.template(), j, k, grounded_k, r):
+        """The exact test of who counts: k is another chaff than j, airborne (grounded_k
+        is its flag), within the cutoff (r < cutoff)."""
+        return (k != j) & (grounded_k == 0) & (r < p.cutoff)
+
+    @ti.func
     def contribution(self, p: ti.template(), a_l, d, nv, nd_j, nd_k):
         """c_k = a_l s / s_ref of a chaff of normal nd_k at offset d from j (eqs. 33-40)."""
         return a_l * overlap_area(d, nv, nd_j, nd_k, p.radius) / p.s_ref
@@ -174,7 +180,7 @@ class InterferenceStage:
         if k >= 0:
             d = self.chaff.pos[k] - xj
             r = d.norm()
-            if k != j and self.chaff.grounded[k] == 0 and r < p.cutoff and d.dot(nv) > 0.0:
+            if self.counts(p, j, k, self.chaff.grounded[k], r) and d.dot(nv) > 0.0:
                 c = self.contribution(p, distance_factor(r / p.radius, p.cutoff / p.radius, branch),
                                       d, nv, nd_j, self.chaff.normal[k])
         return c
@@ -199,7 +205,7 @@ class InterferenceStage:
             k = grid.entries[e]
             d = grid.sorted_pos[e] - xj
             r = d.norm()
-            if k != j and self.sorted_grounded[e] == 0 and r < p.cutoff:
+            if self.counts(p, j, k, self.sorted_grounded[e], r):
                 a_l = distance_factor(r / p.radius, q_cut, branch)
                 # With `strongest`, skip (exactly) a neighbour that cannot beat the best so
                 # far, or the floor, even at full overlap (s <= pi R^2).
