@@ -193,37 +193,43 @@ class InterferenceStage:
         a_l and the overlap area. Under ``strongest``, a wake that cannot beat the
         larger of acc and ``floor`` (below the strongest c) is skipped. Under
         ``strongest`` and ``product``, the wake that sets the strongest contribution or a
-        factor 0 becomes j's ``lead``."""
+        factor 0 becomes j's ``lead``.
+
+        Two loops: every entry's tests and contribution first, each on its own, then acc
+        from them in order, with the decisions of a single loop. In the first nothing
+        waits on acc, so the processor overlaps consecutive areas, which a loop that
+        tests acc before each cannot (the pass 1.7-1.9x faster at 1e5, the factors bit
+        for bit the same: docs/performance.md, "Two loops over a batch")."""
         grid = self.grid
         q_cut = p.cutoff / p.radius
         full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
+        c = ti.Vector([0.0] * BATCH)
+        a_l = ti.Vector([0.0] * BATCH)
+        ok = ti.Vector([0] * BATCH, dt=ti.i32)
+        for b in range(nb):
+            e = buf[b]
+            d = grid.sorted_pos[e] - xj
+            r = d.norm()
+            ok[b] = ti.select(self.counts(p, j, grid.entries[e], self.sorted_grounded[e], r), 1, 0)
+            a_l[b] = distance_factor(r / p.radius, q_cut, branch)
+            c[b] = self.contribution(p, a_l[b], d, nv, nd_j, self.sorted_normal[e])
         for b in range(nb):
             if ti.static(combine == COMBINE_PRODUCT):
                 if acc == 0.0:  # a factor 0 ends it: nothing can change
                     break
-            e = buf[b]
-            k = grid.entries[e]
-            d = grid.sorted_pos[e] - xj
-            r = d.norm()
-            if self.counts(p, j, k, self.sorted_grounded[e], r):
-                a_l = distance_factor(r / p.radius, q_cut, branch)
-                # With `strongest`, skip (exactly) a neighbour that cannot beat the best so
-                # far, or the floor, even at full overlap (s <= pi R^2).
-                worth = True
+            if ok[b]:
                 if ti.static(combine == COMBINE_STRONGEST):
-                    worth = a_l * full_bound > ti.max(acc, floor)
-                if worth:
-                    contrib = self.contribution(p, a_l, d, nv, nd_j, self.sorted_normal[e])
-                    if ti.static(combine == COMBINE_STRONGEST):
-                        if contrib > acc:
-                            acc = contrib
-                            self.lead[j] = k
-                    elif ti.static(combine == COMBINE_PRODUCT):
-                        acc *= ti.min(ti.max(1.0 - contrib, 0.0), 1.0)  # each wake passes 1 - c
-                        if acc == 0.0:
-                            self.lead[j] = k
-                    else:
-                        acc += contrib
+                    # skip (exactly) a neighbour that cannot beat the best so far, or the
+                    # floor, even at full overlap (s <= pi R^2)
+                    if a_l[b] * full_bound > ti.max(acc, floor) and c[b] > acc:
+                        acc = c[b]
+                        self.lead[j] = grid.entries[buf[b]]
+                elif ti.static(combine == COMBINE_PRODUCT):
+                    acc *= ti.min(ti.max(1.0 - c[b], 0.0), 1.0)  # each wake passes 1 - c
+                    if acc == 0.0:
+                        self.lead[j] = grid.entries[buf[b]]
+                else:
+                    acc += c[b]
         return acc
 
     @ti.func
