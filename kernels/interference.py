@@ -198,8 +198,8 @@ class InterferenceStage:
         Two loops: every entry's tests and contribution first, each on its own, then acc
         from them in order, with the decisions of a single loop. In the first nothing
         waits on acc, so the processor overlaps consecutive areas, which a loop that
-        tests acc before each cannot (the pass 1.7-1.9x faster at 1e5, the factors bit
-        for bit the same: docs/performance.md, "Two loops over a batch")."""
+        tests acc before each cannot (a dense cloud's pass 1.4-2.5x faster, the factors
+        bit for bit the same: docs/performance.md, "Two loops over a batch")."""
         grid = self.grid
         q_cut = p.cutoff / p.radius
         full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
