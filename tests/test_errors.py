@@ -198,6 +198,20 @@ def test_counted_bytes_match_the_simulation_fields(precision):
     assert got["grid"] == got["counted_grid"] > 0
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="procfs")
+def test_memory_probe_reports_its_own_peak_not_its_parents():
+    """The bench's memory probes read their peak since their own exec: the child of a
+    process holding 800 MB reports its own, a fraction of it (getrusage's ru_maxrss,
+    which Linux carries over the fork and exec, gave the parent's: docs/performance.md,
+    "Large N")."""
+    held = np.ones(100_000_000)  # 800 MB, touched
+    code = "from taichi_chaff.ops.bench import peak_memory_bytes; print(peak_memory_bytes())"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert 10e6 < int(proc.stdout.split()[-1]) < 0.5 * held.nbytes
+
+
 MEMINFO = """MemTotal:       16318412 kB
 MemFree:         1203740 kB
 MemAvailable:    9876543 kB

@@ -148,14 +148,29 @@ def run_rates(n: int, duration_s: float, arch: str, threads: int | None) -> dict
     return row
 
 
+def peak_memory_bytes() -> int:
+    """This process's peak resident memory since its exec: VmHWM of /proc/self/status.
+    getrusage's ru_maxrss would not do: Linux carries the parent's mark over the fork and
+    exec, so a probe started from a large process reported that process's size
+    (docs/performance.md, "Large N"). Without procfs, ru_maxrss all the same."""
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(v.split()[1]) * 1024 for v in f if v.startswith("VmHWM:"))
+    except OSError:
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
+
+
 _PEAK_MEMORY = """
-import resource, sys
+import sys
+from taichi_chaff.ops.bench import peak_memory_bytes
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
 sim = Simulation(load_scenario(None, [f"chaff.count={sys.argv[1]}"]), arch=sys.argv[2])
 sim.advance(1)
 sim.state()
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)  # ru_maxrss: KiB on Linux
+print(peak_memory_bytes())
 """
 
 
@@ -165,10 +180,10 @@ def memory_per_chaff(sizes: list[int], arch: str) -> dict:
     the growth from the smallest to the largest N (which leaves out what does not
     scale: Python, Taichi, compiled kernels); against ``driver.resources``' estimate
     of the same (device fields, grid, host copies, without kept snapshots). Each N runs
-    twice, with a kernel cache of its own, and the second counts: a process that
-    compiles peaks with the compiler, and Taichi writes its offline kernel cache when a
-    process ends, so the first fills it (the user's cache may be past Taichi's size
-    limit, and evict kernels at each exit: docs/performance.md, "Large N")."""
+    twice in a row, with a kernel cache of its own, and the second counts: a process
+    that compiles peaks with the compiler, and Taichi writes its offline kernel cache
+    when a process ends, so the first fills it (a cache past Taichi's size limit evicts
+    kernels at each exit: docs/performance.md, "Large N")."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": cache}
 
@@ -176,10 +191,10 @@ def memory_per_chaff(sizes: list[int], arch: str) -> dict:
             return int(subprocess.run([sys.executable, "-c", _PEAK_MEMORY, str(n), arch], check=True,
                                       capture_output=True, text=True, env=env).stdout.split()[-1])
 
-        ends = (min(sizes), max(sizes))
-        for n in ends:
-            peak_rss(n)  # fills the kernel cache
-        peak = {n: peak_rss(n) for n in ends}
+        peak = {}
+        for n in (min(sizes), max(sizes)):
+            peak_rss(n)  # fills the kernel cache with this N's kernels
+            peak[n] = peak_rss(n)  # at once, before the other N's can evict them
     lo, hi = sorted(peak)
     estimate = [run_memory_bytes(load_scenario(None, [f"chaff.count={n}"]), False, 0) for n in (lo, hi)]
     return {"peak_rss_bytes": peak, "measured": (peak[hi] - peak[lo]) / (hi - lo),
