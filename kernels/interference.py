@@ -244,9 +244,10 @@ class InterferenceStage:
         along the grid's run axis, 1 across it). Rows across the run axis, each a run of
         cells along it (kernels/grid.py). The scan only applies the cheap tests, without
         branching (about one candidate in six passes them in a dense cloud, which a
-        branch predicts badly), and collects the entries that pass in a buffer;
-        ``add_wakes`` evaluates a full buffer at a time (docs/performance.md, "The dense
-        phase")."""
+        branch predicts badly), to runs of up to BATCH entries at a time, each entry on
+        its own, and then collects the entries that pass in a buffer; ``add_wakes``
+        evaluates a full buffer at a time (docs/performance.md, "The dense phase", "Two
+        loops over a batch")."""
         grid = self.grid
         apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
         cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
@@ -266,23 +267,34 @@ class InterferenceStage:
             for sp in range(ns):
                 e_lo, e_hi = grid.run_span(c, nx, sp, ns)
                 spanned += e_hi - e_lo
-                for e in range(e_lo, e_hi):
+                for run in range((e_hi - e_lo + BATCH - 1) // BATCH):
                     if ti.static(combine == COMBINE_PRODUCT):
                         if acc == 0.0:
                             break
-                    d = grid.sorted_pos[e] - xj
-                    along = d.dot(nv)
-                    r2 = d.norm_sqr()
-                    # Ahead, within the cutoff, and the centre lines less than 2R apart: the
-                    # projected discs have radii <= R, so they are apart beyond (eq. 35,
-                    # l <= 0).
-                    near = (along > 0.0) & (r2 < cut2) & (r2 - along * along < apart2)
-                    buf[nb] = e
-                    nb += ti.select(near, 1, 0)
-                    if nb == BATCH:
-                        acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch,
-                                             combine)
-                        nb = 0
+                    # The cheap tests of up to BATCH entries, each on its own, then the
+                    # entries that pass them into the buffer, in order
+                    e0 = e_lo + run * BATCH
+                    cnt = ti.min(BATCH, e_hi - e0)
+                    near = ti.Vector([0] * BATCH, dt=ti.i32)
+                    for i in range(cnt):
+                        d = grid.sorted_pos[e0 + i] - xj
+                        along = d.dot(nv)
+                        r2 = d.norm_sqr()
+                        # Ahead, within the cutoff, and the centre lines less than 2R
+                        # apart: the projected discs have radii <= R, so they are apart
+                        # beyond (eq. 35, l <= 0).
+                        near[i] = ti.select((along > 0.0) & (r2 < cut2) & (r2 - along * along < apart2),
+                                            1, 0)
+                    for i in range(cnt):
+                        if ti.static(combine == COMBINE_PRODUCT):
+                            if acc == 0.0:
+                                break
+                        buf[nb] = e0 + i
+                        nb += near[i]
+                        if nb == BATCH:
+                            acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch,
+                                                 combine)
+                            nb = 0
         acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch, combine)
         return acc, spanned
 
