@@ -241,13 +241,15 @@ class InterferenceStage:
         The cells a wake reaching j can lie in: the bounding box of the cylinder of radius
         2R ahead of j to the cutoff (the exact tests), widened
         against rounding, within the cells around j's that the cutoff reaches (run_cells
-        along the grid's run axis, 1 across it). Rows across the run axis, each a run of
-        cells along it (kernels/grid.py). The scan only applies the cheap tests, without
+        along the grid's run axis, 1 across it): j's own cell, then the rows across the
+        run axis, each a run of cells along it (kernels/grid.py), the cells of j's row
+        before and after j's. The scan only applies the cheap tests, without
         branching (about one candidate in six passes them in a dense cloud, which a
         branch predicts badly), to runs of up to BATCH entries at a time, each entry on
         its own, and then collects the entries that pass in a buffer; ``add_wakes``
-        evaluates a full buffer at a time (docs/performance.md, "The dense phase", "Two
-        loops over a batch")."""
+        evaluates a full buffer at a time, and the wakes of j's own cell at once
+        (docs/performance.md, "The dense phase", "Two loops over a batch", "The chaff's
+        own cell first")."""
         grid = self.grid
         apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
         cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
@@ -260,12 +262,27 @@ class InterferenceStage:
         c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - around)
         c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + around)
         nx = c_hi[0] - c_lo[0] + 1
+        nz = c_hi[2] - c_lo[2] + 1
         spanned = 0
-        for cy, cz in ti.ndrange((c_lo[1], c_hi[1] + 1), (c_lo[2], c_hi[2] + 1)):
-            c = ti.Vector([c_lo[0], cy, cz])
-            ns = grid.run_spans(c, nx)
+        # j's own cell first (piece 0: a foil that a wake stops is most often stopped by
+        # one a millimetre or two away, so that the scan under ``product`` ends early),
+        # then the rows across the run axis, j's row in two runs around its cell
+        rj = (cj[1] - c_lo[1]) * nz + cj[2] - c_lo[2]  # j's row
+        for piece in range((c_hi[1] - c_lo[1] + 1) * nz + 2):
+            if piece == 1 and nb > 0:  # j's own cell's wakes, at once
+                acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch, combine)
+                nb = 0
+            c, n = cj, 1  # piece 0: j's own cell
+            if piece == rj + 1:  # j's row: the cells before j's ...
+                c, n = ti.Vector([c_lo[0], cj[1], cj[2]]), cj[0] - c_lo[0]
+            elif piece == rj + 2:  # ... and after it
+                c, n = cj + ti.Vector([1, 0, 0]), c_hi[0] - cj[0]
+            elif piece > 0:
+                row = piece - 1 - ti.select(piece > rj + 2, 1, 0)
+                c, n = ti.Vector([c_lo[0], c_lo[1] + row // nz, c_lo[2] + row % nz]), nx
+            ns = ti.select(n > 0, grid.run_spans(c, n), 0)
             for sp in range(ns):
-                e_lo, e_hi = grid.run_span(c, nx, sp, ns)
+                e_lo, e_hi = grid.run_span(c, n, sp, ns)
                 spanned += e_hi - e_lo
                 for run in range((e_hi - e_lo + BATCH - 1) // BATCH):
                     if ti.static(combine == COMBINE_PRODUCT):
