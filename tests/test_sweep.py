@@ -182,11 +182,11 @@ def test_ctrl_c_is_one_line_and_the_sweep_resumes(tmp_path, monkeypatch, capsys)
 
 def test_ctrl_c_on_a_local_cluster_is_one_line(tmp_path):
     """SIGINT to the process group, as a terminal's Ctrl-C, while the workers run members."""
-    # Members of 2 s of flight (the last --set wins), so that the 200 of them cannot all
-    # end before the signal, however fast the machine
-    sets = [a for o in [*TINY_SET, "time.duration_s=2.0"] for a in ("--set", o)]
+    # 2000 tiny members, so that they cannot all end before the signal on a fast machine
+    # (200 could), while each stays short, so that the members in flight end at once
+    sets = [a for o in TINY_SET for a in ("--set", o)]
     proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", "sweep", *sets, "--vary",
-                             "aero.damping_scale=1:4:50", "--seeds", "4", "--workers", "2",
+                             "aero.damping_scale=1:4:500", "--seeds", "4", "--workers", "2",
                              "-o", "s", "--no-progress"],
                             cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
