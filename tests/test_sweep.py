@@ -182,17 +182,17 @@ def test_ctrl_c_is_one_line_and_the_sweep_resumes(tmp_path, monkeypatch, capsys)
 
 def test_ctrl_c_on_a_local_cluster_is_one_line(tmp_path):
     """SIGINT to the process group, as a terminal's Ctrl-C, while the workers run members."""
-    # 2000 tiny members, so that they cannot all end before the signal on a fast machine
-    # (200 could), while each stays short, so that the members in flight end at once
     sets = [a for o in TINY_SET for a in ("--set", o)]
     proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", "sweep", *sets, "--vary",
-                             "aero.damping_scale=1:4:500", "--seeds", "4", "--workers", "2",
+                             "aero.damping_scale=1:4:50", "--seeds", "4", "--workers", "2",
                              "-o", "s", "--no-progress"],
                             cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        while proc.poll() is None and not (tmp_path / "s" / "manifest.json").exists():
-            time.sleep(0.2)
-        time.sleep(1.0)  # the workers start their first members
+        # The signal once the first member is done: the workers are running members, and
+        # most of the 200 are still to come (a fixed wait let a fast machine finish them all)
+        members = tmp_path / "s" / "members"
+        while proc.poll() is None and not (members.is_dir() and any(members.glob("*.csv"))):
+            time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
