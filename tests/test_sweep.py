@@ -186,7 +186,10 @@ def test_ctrl_c_on_a_local_cluster_is_one_line(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", "sweep", *sets, "--vary",
                              "aero.damping_scale=1:4:50", "--seeds", "4", "--workers", "2",
                              "-o", "s", "--no-progress"],
-                            cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            # Ctrl-C as in a terminal, even where this suite runs with SIGINT
+                            # ignored (a background job of a shell), which a child inherits
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         # The signal once the first member is done: the workers are running members, and
         # most of the 200 are still to come (a fixed wait let a fast machine finish them all)
