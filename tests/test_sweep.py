@@ -193,8 +193,7 @@ def test_ctrl_c_on_a_local_cluster_is_one_line(tmp_path):
     try:
         # The signal once the first member is done: the workers are running members, and
         # most of the 200 are still to come (a fixed wait let a fast machine finish them all)
-        members = tmp_path / "s" / "members"
-        while proc.poll() is None and not (members.is_dir() and any(members.glob("*.csv"))):
+        while proc.poll() is None and not members_done(tmp_path / "s"):
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
