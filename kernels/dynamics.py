@@ -203,7 +203,10 @@ class ChaffFields:
         nl, nd, nh = R[:, 0], R[:, 1], R[:, 2]
         force = self.rt.vec3(0.0)
         moment = self.rt.vec3(0.0)
-        if q_s > 0.0:
+        # A chaff that the wakes ahead shield fully (a_x' = a_y' = 0, eqs. 40-41) has none:
+        # its angles and table lookups are skipped, with the same step to the last bit
+        # (docs/performance.md, "Shielded chaffs")
+        if q_s > 0.0 and (self.ax[i] != 0.0 or self.ay[i] != 0.0):
             s = nd.dot(nv)
             # Angle of attack and sideslip (docs/model.md, "Angles and force directions"):
             alpha = ti.asin(ti.min(ti.abs(s), 1.0))  # alpha = arcsin|nd . nv|

@@ -182,6 +182,33 @@ def test_special_attitudes_in_kernel():
     assert np.all(np.abs(w1[[0, 2]]) < np.abs(w0[[0, 2]])) and np.all(w1[[0, 2]] * w0[[0, 2]] > 0)
 
 
+@pytest.mark.parametrize("nsteps", [1, 5])
+def test_fully_shielded_chaffs_match_oracle(nsteps):
+    """A twin 1 mm behind each chaff along its airspeed, with the same attitude, is in
+    its wake at full overlap: c = a_l(0.065) = 1.08 >= 1, so a_x' = a_y' = 0 (eqs. 37-41,
+    ``product``) and the kernel skips its aerodynamics (docs/performance.md, "Shielded
+    chaffs"). Kernel and oracle agree; after one step the twins have fallen freely
+    (dv = g dt, with the damping still turning them) and the chaffs in front have not."""
+    front = subset(random_state(N, seed=11, wind=WIND), np.r_[0:N // 2])  # none edge-on
+    n = len(front.pos)
+    air = front.vel - np.asarray(WIND)
+    twin = CloudState(pos=front.pos - 1e-3 * air / np.linalg.norm(air, axis=1, keepdims=True),
+                      vel=front.vel, quat=front.quat, omega=front.omega, grounded=front.grounded)
+    st = CloudState(*(np.concatenate([getattr(front, k), getattr(twin, k)])
+                      for k in ("pos", "vel", "quat", "omega", "grounded")))
+    sc = oracle_scenario(2 * n, "scalar_j", "physical", "interference.enabled=true")
+    got, ref = run_both(sc, st, nsteps)
+    ax, ay = ReferenceStep(sc).interference(st)
+    assert np.all(ax[n:] == 0.0) and np.all(ay[n:] == 0.0) and np.all(ax[:n] == 1.0)
+    assert_close(got, ref, st, 1e-5)
+    if nsteps == 1:
+        dt = sc.time.dt_s
+        free = st.vel + dt * GRAVITY
+        np.testing.assert_allclose(got.vel[n:], free[n:], rtol=1e-14, atol=1e-12)
+        assert np.all(np.linalg.norm(got.vel[:n] - free[:n], axis=1) > 1e-3)
+        assert max_rel_err(got.omega[n:], st.omega[n:]) > 1e-4
+
+
 @pytest.mark.parametrize("nsteps", [1, 20])
 def test_oracle_broadside_and_zero_airspeed(nsteps):
     """The exact special cases (broadside, edge-on, zero airspeed) through both."""
