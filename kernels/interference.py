@@ -106,7 +106,8 @@ class InterferenceStage:
     def __init__(self, rt, chaff, grid):
         self.chaff, self.grid = chaff, grid
         self.Params = ti.types.struct(radius=rt.float, cutoff=rt.float, s_ref=rt.float,
-                                      k_lift=rt.float, min_factor=rt.float, wind=rt.vec3)
+                                      k_lift=rt.float, min_factor=rt.float, zero_below=rt.float,
+                                      wind=rt.vec3)
         self.params = self.Params.field(shape=())
         self.stack = ti.Vector.field(2, ti.i32, shape=())  # the stack's run axis and cells
         self.scanned = ti.field(ti.i64, shape=())  # candidates the last pass scanned
@@ -226,6 +227,8 @@ class InterferenceStage:
                         self.lead[j] = grid.entries[buf[b]]
                 elif ti.static(combine == COMBINE_PRODUCT):
                     acc *= ti.min(ti.max(1.0 - c[b], 0.0), 1.0)  # each wake passes 1 - c
+                    if acc < p.zero_below:  # 0 to the precision of the drag it scales
+                        acc = 0.0
                     if acc == 0.0:
                         self.lead[j] = grid.entries[buf[b]]
                 else:

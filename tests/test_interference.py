@@ -372,6 +372,31 @@ def test_kernel_equals_bruteforce_on_dense_clouds(sims, overrides, min_affected)
     print(f"kernel vs brute force, {'-'.join(overrides) or 'default'}: max |diff| = {worst:.3g}")
 
 
+def test_product_below_roundoff_is_zero(sims):
+    """``interference.zero_below`` (docs/model.md): a column of 4 foils at each of
+    q = 2, 2.5, ..., 9.5 radii straight ahead of j, at full overlap, each passing
+    1 - c = 1 - 1.178 (1 - (q - 1)/9)^2 (smooth branch). j's product, 3.1e-17, is
+    below the default 1.1e-16: kernel and oracle give 0. With zero_below = 0 both give
+    the product; the foils further up the column, with fewer wakes ahead, keep theirs."""
+    down = np.array([0.0, -1.0, 0.0])
+    qs = np.arange(2.0, 10.0, 0.5)
+    pos = [BASE] + [BASE - [0.0, q * R, 0.0] for q in qs for _ in range(4)]
+    st = padded_state(pos, [10 * down] * len(pos), [quat_tilt_z(0.0)] * len(pos))
+    product = np.prod(1.0 - 1.178 * (1.0 - (qs - 1.0) / 9.0) ** 2) ** 4
+    assert 0.0 < product < 1.1e-16
+    exact, _ = kernel_factors(sims.get("interference.zero_below=0.0"), st)
+    assert exact[0] == pytest.approx(product, rel=1e-12)
+    floored, _ = kernel_factors(sims.get(), st)
+    assert floored[0] == 0.0
+    kept = exact >= 1.1e-16
+    assert kept[1:].sum() >= 40  # the foils nearer the column's front
+    np.testing.assert_array_equal(floored[kept], exact[kept])
+    np.testing.assert_array_equal(floored[~kept], 0.0)
+    for zero_below, ax in ((0.0, exact), (1.1e-16, floored)):
+        sc = load_scenario(None, [f"chaff.count={NK}", f"interference.zero_below={zero_below}"])
+        np.testing.assert_allclose(oracle(st, sc)[0], ax, rtol=1e-12, atol=0)
+
+
 def test_factors_follow_the_cloud_after_steps(sims):
     # The stage runs on the current positions and normals: after a few steps of a
     # spinning cloud (attitudes change by ~0.1 rad per step) the kernel still equals

@@ -93,7 +93,8 @@ def combine(c: np.ndarray, cfg: Interference) -> float:
     if cfg.combine == "strongest":
         return 1.0 - max(c.max(), 0.0)
     if cfg.combine == "product":  # each wake passes the fraction 1 - c_k, within [0, 1]
-        return float(np.prod(np.clip(1.0 - c, 0.0, 1.0)))
+        factor = float(np.prod(np.clip(1.0 - c, 0.0, 1.0)))
+        return 0.0 if factor < cfg.zero_below else factor
     return max(1.0 - c.sum(), cfg.min_factor)
 
 

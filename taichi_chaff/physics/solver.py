@@ -150,6 +150,7 @@ class Simulation:
         w = self.wakes
         w.params[None] = w.Params(radius=radius, cutoff=cutoff, s_ref=reference_area(cfg, radius),
                                   k_lift=cfg.lift_ratio, min_factor=cfg.min_factor,
+                                  zero_below=cfg.zero_below,
                                   wind=self.rt.vec3(sc.atmosphere.wind_m_s))
         branch = BRANCH_PRINTED if cfg.distance_branch == "printed" else BRANCH_SMOOTH
         combine = {"strongest": COMBINE_STRONGEST, "sum": COMBINE_SUM,

@@ -196,6 +196,8 @@ class Interference(_Strict):
     overlap_reference: Literal["full_disc", "half_disc"] = "full_disc"
     combine: Literal["strongest", "sum", "product"] = "strongest"
     min_factor: Annotated[float, Field(ge=-10, le=1)] = -0.178  # floor of "sum"
+    # "product": a factor below this is 0, about f64's unit roundoff 2^-53 (docs/model.md)
+    zero_below: Annotated[float, Field(ge=0, le=1e-3)] = 1.1e-16
     lift_ratio: Annotated[float, Field(ge=0, le=10)] = 1.0  # k of eq. (41)
     table_size: Annotated[int, Field(ge=1, le=2**30, strict=True)] | None = None  # default 2N, pow2
     every_steps: Annotated[int, Field(ge=1, le=1000, strict=True)] = 1  # factors refreshed every k steps
