@@ -34,6 +34,7 @@ from taichi_chaff.physics.interference import (
 )
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.scenario.load import load_scenario
+from taichi_chaff.scenario.schema import Interference
 
 R = math.sqrt(0.025 * 0.030 / math.pi)  # equivalent radius of the 25 x 30 mm foil
 A_L1 = 1.178  # eq. (40) first branch at q = 1: -1.413 + 2.968 - 1.922 + 0.489 + 1.056
@@ -383,16 +384,17 @@ def test_product_below_roundoff_is_zero(sims):
     pos = [BASE] + [BASE - [0.0, q * R, 0.0] for q in qs for _ in range(4)]
     st = padded_state(pos, [10 * down] * len(pos), [quat_tilt_z(0.0)] * len(pos))
     product = np.prod(1.0 - 1.178 * (1.0 - (qs - 1.0) / 9.0) ** 2) ** 4
-    assert 0.0 < product < 1.1e-16
+    floor = Interference().zero_below
+    assert 0.0 < product < floor
     exact, _ = kernel_factors(sims.get("interference.zero_below=0.0"), st)
     assert exact[0] == pytest.approx(product, rel=1e-12)
     floored, _ = kernel_factors(sims.get(), st)
     assert floored[0] == 0.0
-    kept = exact >= 1.1e-16
+    kept = exact >= floor
     assert kept[1:].sum() >= 40  # the foils nearer the column's front
     np.testing.assert_array_equal(floored[kept], exact[kept])
     np.testing.assert_array_equal(floored[~kept], 0.0)
-    for zero_below, ax in ((0.0, exact), (1.1e-16, floored)):
+    for zero_below, ax in ((0.0, exact), (floor, floored)):
         sc = load_scenario(None, [f"chaff.count={NK}", f"interference.zero_below={zero_below}"])
         np.testing.assert_allclose(oracle(st, sc)[0], ax, rtol=1e-12, atol=0)
 
