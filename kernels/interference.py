@@ -43,49 +43,42 @@ def distance_factor(q, q_cut, branch: ti.template()):
 
 
 @ti.func
-def ellipse_radius(nd, nv, m, radius):
-    """Eq. (34): radius along n of a disc of normal nd projected along nv, with m = nv x n.
-    With the axis a = nd x nv, |a|^2 = 1 - (nd.nv)^2 and a.n = nd.m, eq. (34)'s
-    R sqrt(cos^2 phi + (nd.nv)^2 sin^2 phi), cos phi = a.n / |a|, is
-    R sqrt((nd.nv)^2 + (nd.m)^2): no division, no norm (docs/model.md, "Interference")."""
-    a, b = nd.dot(nv), nd.dot(m)
-    return radius * ti.sqrt(a * a + b * b)
+def overlap_area(d, nv, nd_k, radius, a_j, w_j):
+    """Overlap area s of eqs. (33)-(39) for k at offset d from j, flight along nv; a_j =
+    nd_j . nv and w_j = nd_j x nv are j's, the same for every k.
 
-
-@ti.func
-def overlap_area(d, nv, nd_j, nd_k, radius):
-    """Overlap area s of eqs. (33)-(39) for k at offset d from j, flight along nv.
-
-    The tilt of eq. (38), with t = nv x d = |perp| m of eq. (39), is |nd_k . m|. When the
-    centre line is parallel to nv, n is taken in the plane of nv and nd_j and lambda = 1:
-    the limit that reproduces Table 3 (docs/model.md, "Checks against Tables 2 and 3").
-    """
-    perp = d - d.dot(nv) * nv  # (x_k - x_0) of eq. (33)
-    rp = perp.norm()
-    n = ti.Vector([0.0, 0.0, 0.0])
-    lam = 1.0
+    With t = nv x d = |x_k - x_0| m (eq. 39) and m = nv x n, unit, eq. (34)'s radius along
+    n is R sqrt((nd . nv)^2 + (nd . m)^2) (the axis nd x nv has |.|^2 = 1 - (nd . nv)^2
+    and (nd x nv) . n = nd . m), the tilt of eq. (38) is |nd_k . m|, and nd_j . t =
+    d . w_j. When the centre line is parallel to nv, n is taken in the plane of nv and
+    nd_j and lambda = 1: the limit that reproduces Table 3 (docs/model.md, "Checks
+    against Tables 2 and 3")."""
+    t = nv.cross(d)
+    rp = t.norm()  # |x_k - x_0| of eq. (33)
+    b_j, b_k, lam = 0.0, 0.0, 1.0  # nd_j . m, nd_k . m, eq. (38)
     if rp > 1e-9 * radius:
-        n = perp * (1.0 / rp)
+        inv = 1.0 / rp
+        b_j, b_k = d.dot(w_j) * inv, nd_k.dot(t) * inv
     else:
-        inplane = nd_j - nd_j.dot(nv) * nv
-        if inplane.norm() > TINY:
-            n = inplane / inplane.norm()
+        m = ti.Vector([0.0, 0.0, 0.0])
+        if w_j.norm() > TINY:  # n along nd_j's part across nv: m along nv x nd_j
+            m = -w_j / w_j.norm()
         else:  # nd_j along nv: the projected disc is a circle, any n will do
             n = ti.Vector([1.0, 0.0, 0.0]) - nv[0] * nv
             if n.norm() < 0.5:
                 n = ti.Vector([0.0, 1.0, 0.0]) - nv[1] * nv
-            n = n / n.norm()
-    m = nv.cross(n)
-    if rp > 1e-9 * radius:
-        st = ti.min(ti.abs(nd_k.dot(m)), 1.0)
-        lam = ti.sqrt(1.0 - st * st)  # eq. (38): cos(arcsin(.))
-    r_j = ellipse_radius(nd_j, nv, m, radius)
-    r_k = ellipse_radius(nd_k, nv, m, radius)
+            m = nv.cross(n / n.norm())
+        b_k = nd_k.dot(m)  # b_j = 0: m is across nd_j
+    a_k = nd_k.dot(nv)
+    r_j = radius * ti.sqrt(a_j * a_j + b_j * b_j)  # eq. (34)
+    r_k = radius * ti.sqrt(a_k * a_k + b_k * b_k)
     l = r_k - rp + r_j  # eq. (35)
     s = 0.0
     if l > 0.0:
-        full = ti.math.pi * radius * radius
-        s = full
+        if rp > 1e-9 * radius:
+            st = ti.min(ti.abs(b_k), 1.0)
+            lam = ti.sqrt(1.0 - st * st)  # eq. (38): cos(arcsin(.))
+        s = ti.math.pi * radius * radius
         if r_j > TINY:
             l2 = 0.5 * l * radius / r_j  # eq. (36), l'' = l'/2
             if l2 < radius:
@@ -164,12 +157,13 @@ class InterferenceStage:
         return (k != j) & (grounded_k == 0) & (r < p.cutoff)
 
     @ti.func
-    def contribution(self, p: ti.template(), a_l, d, nv, nd_j, nd_k):
-        """c_k = a_l s / s_ref of a chaff of normal nd_k at offset d from j (eqs. 33-40)."""
-        return a_l * overlap_area(d, nv, nd_j, nd_k, p.radius) / p.s_ref
+    def contribution(self, p: ti.template(), a_l, d, nv, a_j, w_j, nd_k):
+        """c_k = a_l s / s_ref of a chaff of normal nd_k at offset d from j (eqs. 33-40;
+        a_j, w_j of ``overlap_area``)."""
+        return a_l * overlap_area(d, nv, nd_k, p.radius, a_j, w_j) / p.s_ref
 
     @ti.func
-    def lead_wake(self, p: ti.template(), j, xj, nv, nd_j, branch: ti.template()):
+    def lead_wake(self, p: ti.template(), j, xj, nv, a_j, w_j, branch: ti.template()):
         """c of the wake that decided j's last factor (its factor 0 under ``product``, the
         strongest under ``strongest``) if it still counts, else 0. A hint only: under
         ``product`` a c >= 1 + LEAD_MARGIN gives the factor 0 whatever the other wakes,
@@ -183,11 +177,11 @@ class InterferenceStage:
             r = d.norm()
             if self.counts(p, j, k, self.chaff.grounded[k], r) and d.dot(nv) > 0.0:
                 c = self.contribution(p, distance_factor(r / p.radius, p.cutoff / p.radius, branch),
-                                      d, nv, nd_j, self.chaff.normal[k])
+                                      d, nv, a_j, w_j, self.chaff.normal[k])
         return c
 
     @ti.func
-    def add_wakes(self, p: ti.template(), acc, floor, buf, nb, j, xj, nv, nd_j,
+    def add_wakes(self, p: ti.template(), acc, floor, buf, nb, j, xj, nv, a_j, w_j,
                   branch: ti.template(), combine: ti.template()):
         """acc (the strongest contribution so far, their sum, or the product of the 1 - c)
         with the wakes of the grid entries buf[:nb], in order: the exact tests, eq. (40)'s
@@ -213,7 +207,7 @@ class InterferenceStage:
             r = d.norm()
             ok[b] = ti.select(self.counts(p, j, grid.entries[e], self.sorted_grounded[e], r), 1, 0)
             a_l[b] = distance_factor(r / p.radius, q_cut, branch)
-            c[b] = self.contribution(p, a_l[b], d, nv, nd_j, self.sorted_normal[e])
+            c[b] = self.contribution(p, a_l[b], d, nv, a_j, w_j, self.sorted_normal[e])
         for b in range(nb):
             if ti.static(combine == COMBINE_PRODUCT):
                 if acc == 0.0:  # a factor 0 ends it: nothing can change
@@ -236,7 +230,7 @@ class InterferenceStage:
         return acc
 
     @ti.func
-    def gather(self, p: ti.template(), acc, floor, j, xj, nv, nd_j, inv_cell,
+    def gather(self, p: ti.template(), acc, floor, j, xj, nv, a_j, w_j, inv_cell,
                branch: ti.template(), combine: ti.template()):
         """acc of ``add_wakes``, from acc (and ``floor``), over the neighbours ahead of j
         within the cutoff, and the entries scanned.
@@ -273,7 +267,7 @@ class InterferenceStage:
         rj = (cj[1] - c_lo[1]) * nz + cj[2] - c_lo[2]  # j's row
         for piece in range((c_hi[1] - c_lo[1] + 1) * nz + 2):
             if piece == 1 and nb > 0:  # j's own cell's wakes, at once
-                acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch, combine)
+                acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, a_j, w_j, branch, combine)
                 nb = 0
             c, n = cj, 1  # piece 0: j's own cell
             if piece == rj + 1:  # j's row: the cells before j's ...
@@ -312,10 +306,10 @@ class InterferenceStage:
                         buf[nb] = e0 + i
                         nb += near[i]
                         if nb == BATCH:
-                            acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch,
+                            acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, a_j, w_j, branch,
                                                  combine)
                             nb = 0
-        acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, nd_j, branch, combine)
+        acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, a_j, w_j, branch, combine)
         return acc, spanned
 
     @ti.func
@@ -338,19 +332,20 @@ class InterferenceStage:
                 nv = vr / vr.norm()
                 xj = chaff.pos[j]
                 nd_j = chaff.normal[j]
+                a_j, w_j = nd_j.dot(nv), nd_j.cross(nv)  # overlap_area's
                 acc, spanned, queried = 0.0, 0, 1
                 if ti.static(combine == COMBINE_SUM):
-                    acc, spanned = self.gather(p, acc, 0.0, j, xj, nv, nd_j, inv_cell, branch,
+                    acc, spanned = self.gather(p, acc, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
                                                combine)
                 else:
-                    lead = self.lead_wake(p, j, xj, nv, nd_j, branch)
+                    lead = self.lead_wake(p, j, xj, nv, a_j, w_j, branch)
                     if ti.static(combine == COMBINE_STRONGEST):
                         self.lead[j] = -1  # until the scan finds one
                         acc, spanned = self.gather(p, acc, lead * (1.0 - LEAD_MARGIN), j, xj, nv,
-                                                   nd_j, inv_cell, branch, combine)
+                                                   a_j, w_j, inv_cell, branch, combine)
                     elif lead < 1.0 + LEAD_MARGIN:
                         self.lead[j] = -1
-                        acc, spanned = self.gather(p, 1.0, 0.0, j, xj, nv, nd_j, inv_cell, branch,
+                        acc, spanned = self.gather(p, 1.0, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
                                                    combine)
                     else:  # under product, the lead stops j: the factor 0
                         queried = 0
