@@ -22,6 +22,11 @@ LEAD_MARGIN = 1e-4
 # cells pay where the scan costs, and cost rows where the cloud is sparse:
 # docs/performance.md, "Along the stack: the grid's run axis")
 DENSE_FROM, DENSE_UNTIL = 64, 16
+# Under ``product``, the scan reads the wakes nearer than NEAR_RADII R first, NEAR_BATCH at
+# a time, and the rest only if those leave a factor above 0: the near wakes are the
+# strong ones, and a few of them end most scans (docs/performance.md, "Near wakes first")
+WINDOW_ALL, WINDOW_NEAR, WINDOW_FAR = 0, 1, 2
+NEAR_RADII, NEAR_BATCH = 0.5, 8
 
 
 @ti.func
@@ -231,9 +236,12 @@ class InterferenceStage:
 
     @ti.func
     def gather(self, p: ti.template(), acc, floor, j, xj, nv, a_j, w_j, inv_cell,
-               branch: ti.template(), combine: ti.template()):
+               branch: ti.template(), combine: ti.template(), window: ti.template()):
         """acc of ``add_wakes``, from acc (and ``floor``), over the neighbours ahead of j
-        within the cutoff, and the entries scanned.
+        within the cutoff, and the entries scanned; ``window``: all of them, those nearer
+        than NEAR_RADII R (in the cells of the ball of that radius, NEAR_BATCH to a
+        buffer), or the others. Each wake is in exactly one of the near and far windows:
+        both test the same r^2.
 
         The cells a wake reaching j can lie in: the bounding box of the cylinder of radius
         2R ahead of j to the cutoff (the exact tests), widened
@@ -250,11 +258,17 @@ class InterferenceStage:
         grid = self.grid
         apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
         cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff
+        near2 = NEAR_RADII * NEAR_RADII * p.radius * p.radius
+        lo2 = near2 if ti.static(window == WINDOW_FAR) else -1.0
+        hi2 = near2 if ti.static(window == WINDOW_NEAR) else cut2
+        fill = NEAR_BATCH if ti.static(window == WINDOW_NEAR) else BATCH
         cj = grid.cell_of(xj, inv_cell)
         buf = ti.Vector([0] * BATCH, dt=ti.i32)
         nb = 0
         reach = p.cutoff * (1.0 + 1e-6) * nv
         pad = 2.0 * p.radius * (1.0 + 1e-6)
+        if ti.static(window == WINDOW_NEAR):  # the ball of the near wakes
+            reach, pad = ti.Vector([0.0, 0.0, 0.0]), NEAR_RADII * p.radius * (1.0 + 1e-6)
         around = ti.Vector([grid.run_cells[None], 1, 1])
         c_lo = ti.max(grid.cell_of(xj + ti.min(reach, 0.0) - pad, inv_cell), cj - around)
         c_hi = ti.min(grid.cell_of(xj + ti.max(reach, 0.0) + pad, inv_cell), cj + around)
@@ -297,15 +311,15 @@ class InterferenceStage:
                         # Ahead, within the cutoff, and the centre lines less than 2R
                         # apart: the projected discs have radii <= R, so they are apart
                         # beyond (eq. 35, l <= 0).
-                        near[i] = ti.select((along > 0.0) & (r2 < cut2) & (r2 - along * along < apart2),
-                                            1, 0)
+                        near[i] = ti.select((along > 0.0) & (r2 >= lo2) & (r2 < hi2)
+                                            & (r2 - along * along < apart2), 1, 0)
                     for i in range(cnt):
                         if ti.static(combine == COMBINE_PRODUCT):
                             if acc == 0.0:
                                 break
                         buf[nb] = e0 + i
                         nb += near[i]
-                        if nb == BATCH:
+                        if nb == fill:
                             acc = self.add_wakes(p, acc, floor, buf, nb, j, xj, nv, a_j, w_j, branch,
                                                  combine)
                             nb = 0
@@ -336,17 +350,20 @@ class InterferenceStage:
                 acc, spanned, queried = 0.0, 0, 1
                 if ti.static(combine == COMBINE_SUM):
                     acc, spanned = self.gather(p, acc, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
-                                               combine)
+                                               combine, WINDOW_ALL)
                 else:
                     lead = self.lead_wake(p, j, xj, nv, a_j, w_j, branch)
                     if ti.static(combine == COMBINE_STRONGEST):
                         self.lead[j] = -1  # until the scan finds one
                         acc, spanned = self.gather(p, acc, lead * (1.0 - LEAD_MARGIN), j, xj, nv,
-                                                   a_j, w_j, inv_cell, branch, combine)
+                                                   a_j, w_j, inv_cell, branch, combine, WINDOW_ALL)
                     elif lead < 1.0 + LEAD_MARGIN:
                         self.lead[j] = -1
                         acc, spanned = self.gather(p, 1.0, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
-                                                   combine)
+                                                   combine, WINDOW_NEAR)
+                        if acc > 0.0:  # the far wakes: the same box, the same count
+                            acc, _ = self.gather(p, acc, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
+                                                 combine, WINDOW_FAR)
                     else:  # under product, the lead stops j: the factor 0
                         queried = 0
                 if queried:

@@ -399,6 +399,41 @@ def test_product_below_roundoff_is_zero(sims):
         np.testing.assert_allclose(oracle(st, sc)[0], ax, rtol=1e-12, atol=0)
 
 
+def test_near_and_far_wakes_each_count_once(sims):
+    """Under ``product`` the scan reads the wakes nearer than NEAR_RADII R first, then
+    the others (kernels/interference.py). j has wakes on both sides of that radius
+    (offset, tilted, one at it to rounding), each passing 21-75 % of the flow: kernel
+    and oracle agree to 1e-12 on the exact product of all, of the near ones and of the
+    far ones, so each wake enters once. A stopper (c > 1) among the near or among the
+    far wakes gives 0 either way."""
+    from taichi_chaff.kernels.interference import NEAR_RADII
+
+    down = np.array([0.0, -1.0, 0.0])
+    # (along the flight, across it, in R; tilt in degrees): r = 0.46, 0.42, 0.5, 0.64,
+    # 1.3, 1.6, 2.0 and 3.2 R; c = 0.79, 0.35, 0.35, 0.50, 0.25, 0.27, 0.26, 0.27
+    wakes = [(0.1, 0.45, 0.0), (0.3, 0.3, 80.0), (0.3, 0.4, 75.0), (0.5, 0.4, 60.0),
+             (0.2, 1.3, 10.0), (1.2, 1.1, 30.0), (1.6, 1.2, 5.0), (3.0, 1.0, 0.0)]
+    near = [math.hypot(a, b) < NEAR_RADII - 1e-9 for a, b, _ in wakes]
+    far = [math.hypot(a, b) > NEAR_RADII + 1e-9 for a, b, _ in wakes]
+    assert sum(near) == 2 and sum(far) == 5
+
+    def state(w):
+        pos = [BASE] + [BASE + [b * R, -a * R, 0.0] for a, b, _ in w]
+        return padded_state(pos, [10 * down] * len(pos),
+                            [quat_tilt_z(0.0)] + [quat_tilt_z(t) for *_, t in w])
+
+    sim = sims.get("interference.zero_below=0.0")
+    for keep in ([True] * len(wakes), near, far):
+        st = state([x for x, k in zip(wakes, keep) if k])
+        ax, ref = kernel_factors(sim, st)[0], oracle(st, sim.scenario)[0]
+        assert 0.0 < ref[0] < 0.25  # j shielded, not stopped
+        np.testing.assert_allclose(ax, ref, rtol=1e-12, atol=0)
+    for stopper in ((0.45, 0.0, 0.0), (0.7, 0.0, 0.0)):  # c = 1.10 at 0.45 R, 1.13 at 0.7 R
+        st = state(wakes + [stopper])
+        ax, ref = kernel_factors(sim, st)[0], oracle(st, sim.scenario)[0]
+        assert ax[0] == ref[0] == 0.0, stopper
+
+
 def test_factors_follow_the_cloud_after_steps(sims):
     # The stage runs on the current positions and normals: after a few steps of a
     # spinning cloud (attitudes change by ~0.1 rad per step) the kernel still equals
