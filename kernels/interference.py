@@ -361,9 +361,10 @@ class InterferenceStage:
                         self.lead[j] = -1
                         acc, spanned = self.gather(p, 1.0, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
                                                    combine, WINDOW_NEAR)
-                        if acc > 0.0:  # the far wakes: the same box, the same count
-                            acc, _ = self.gather(p, acc, 0.0, j, xj, nv, a_j, w_j, inv_cell, branch,
-                                                 combine, WINDOW_FAR)
+                        if acc > 0.0:  # the far wakes
+                            acc, far = self.gather(p, acc, 0.0, j, xj, nv, a_j, w_j, inv_cell,
+                                                   branch, combine, WINDOW_FAR)
+                            spanned += far
                     else:  # under product, the lead stops j: the factor 0
                         queried = 0
                 if queried:
