@@ -60,8 +60,9 @@ def overlap_area(d, nv, nd_k, radius, a_j, w_j):
     against Tables 2 and 3")."""
     t = nv.cross(d)
     rp = t.norm()  # |x_k - x_0| of eq. (33)
+    offset = rp > 1e-9 * radius  # else k is on j's flight line
     b_j, b_k, lam = 0.0, 0.0, 1.0  # nd_j . m, nd_k . m, eq. (38)
-    if rp > 1e-9 * radius:
+    if offset:
         inv = 1.0 / rp
         b_j, b_k = d.dot(w_j) * inv, nd_k.dot(t) * inv
     else:
@@ -80,7 +81,7 @@ def overlap_area(d, nv, nd_k, radius, a_j, w_j):
     l = r_k - rp + r_j  # eq. (35)
     s = 0.0
     if l > 0.0:
-        if rp > 1e-9 * radius:
+        if offset:
             st = ti.min(ti.abs(b_k), 1.0)
             lam = ti.sqrt(1.0 - st * st)  # eq. (38): cos(arcsin(.))
         s = ti.math.pi * radius * radius
