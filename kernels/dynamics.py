@@ -68,23 +68,23 @@ def rotate_about(q, w, h):
 
 
 @ti.func
-def semi_implicit(w, hh, acc, kd, plate: ti.template()):
+def semi_implicit(w, hh, acc, kd, terms: ti.template()):
     """w advanced by hh with the rate acc explicit and the damping rates kd (of w_x,
     w_y, w_z; w_y's only with the plate model) implicit: (w + hh acc) / (1 + hh k)."""
     out = w + hh * acc
-    for c in ti.static((0, 1, 2) if plate else (0, 2)):
+    for c in ti.static((0, 1, 2) if terms.plate else (0, 2)):
         out[c] /= 1.0 + hh * kd[c]
     return out
 
 
 @ti.func
-def damped(w, hh, acc, kd, plate: ti.template()):
+def damped(w, hh, acc, kd, terms: ti.template()):
     """w advanced by hh with the rate acc and the damping rates kd (of w_x, w_y, w_z;
     w_y's only with the plate model) held constant, exactly: w e^-z + hh acc (1 - e^-z)
     / z, z = hh k (exponential Euler; the series below z = 0.01, where the quotient
     loses digits)."""
     out = w + hh * acc
-    for c in ti.static((0, 1, 2) if plate else (0, 2)):
+    for c in ti.static((0, 1, 2) if terms.plate else (0, 2)):
         z = hh * kd[c]
         e = ti.exp(-z)
         phi = 1.0 - z / 2.0 * (1.0 - z / 3.0 * (1.0 - z / 4.0 * (1.0 - z / 5.0)))
@@ -256,8 +256,7 @@ class ChaffFields:
         return f
 
     @ti.func
-    def load(self, p: ti.template(), i, v, q, w, aero_on: ti.template(), damping_on: ti.template(),
-             plate: ti.template()):
+    def load(self, p: ti.template(), i, v, q, w, terms: ti.template()):
         """Aerodynamic force (ground frame; with the plate model, the force that over the
         mass gives the acceleration less gravity), moment (body frame), broadside cx' (the
         damping's c of eq. 19) and, with the plate model, the normal air speed |nd . vr| and
@@ -267,7 +266,7 @@ class ChaffFields:
         m_b = self.rt.vec3(0.0)
         cbd = 0.0
         flow = self.rt.vec2(0.0)
-        if ti.static(aero_on):
+        if ti.static(terms.aero):
             vr = v - p.wind
             speed = vr.norm()
             nv = self.rt.vec3(0.0)
@@ -279,9 +278,9 @@ class ChaffFields:
             R = quat_to_mat(q)
             f, m_g = self.aero(p, i, nv, q_s, m0, fm, R)
             m_b = R.transpose() @ m_g
-            if ti.static(damping_on):
+            if ti.static(terms.damping):
                 cbd = self.broadside_cx(m0, fm)
-            if ti.static(plate):
+            if ti.static(terms.plate):
                 f = self.plate_terms(p, i, vr, R, w, f)
                 # the normal speed the strip damping sees: none with aero.stream_damping off
                 vn = p.stream_damping * ti.abs(R[:, 1].dot(vr))
@@ -308,8 +307,7 @@ class ChaffFields:
         return out
 
     @ti.func
-    def rates(self, p: ti.template(), w, m_b, cbd, flow, damping_on: ti.template(),
-              euler: ti.template(), plate: ti.template()):
+    def rates(self, p: ti.template(), w, m_b, cbd, flow, terms: ti.template()):
         """Terms of dw/dt at w for a fixed attitude: the inertia (principal moments, or
         the scalar J about the rotation axis of eqs. 16-18), the gyroscopic term of
         Euler's equations, and the strip-damping rates k_x, k_z of eq. (19) over the
@@ -318,7 +316,7 @@ class ChaffFields:
         spin about the normal, from flow[1] and von Karman's rotating disk)."""
         i_eff = p.inertia
         gyro = self.rt.vec3(0.0)
-        if ti.static(euler):
+        if ti.static(terms.euler):
             gyro = w.cross(p.inertia * w) / p.inertia
         else:  # J = I . d^2 with d the unit axis: w, else the moment, else y_b
             j = p.inertia[1]
@@ -329,12 +327,12 @@ class ChaffFields:
                 j = p.inertia.dot(m_b * m_b) / m2
             i_eff = self.rt.vec3(j)
         kd = self.rt.vec3(0.0)
-        if ti.static(damping_on):
+        if ti.static(terms.damping):
             wn = ti.sqrt(w[0] * w[0] + w[2] * w[2])
             e = self.rt.vec2(0.0)
             c = p.damping_scale * cbd * p.rho
             ky = 0.0
-            if ti.static(plate):
+            if ti.static(terms.plate):
                 e = self.stream_damping_coeffs(p, w[0], w[2], flow[0])
                 c *= wn + flow[0] / p.half_diag
                 if p.spin_friction > 0.0:
@@ -351,22 +349,19 @@ class ChaffFields:
         return m_b / i_eff - gyro, kd
 
     @ti.func
-    def kick(self, p: ti.template(), w, m_b, hh, cbd, flow, damping_on: ti.template(),
-             euler: ti.template(), plate: ti.template()):
+    def kick(self, p: ti.template(), w, m_b, hh, cbd, flow, terms: ti.template()):
         """Angular velocity over hh at a fixed attitude, second order: the rates at the
         midpoint w(hh/2) of a semi-implicit predictor, w / (1 + k hh / 2), held over hh
         with the damping integrated exactly (``damped``: exponential midpoint), so that
         a stiff damping neither destabilises nor flips the sign of w (docs/model.md,
         "Rotation"). Also returns the rates at w (for the error estimate)."""
-        acc, kd = self.rates(p, w, m_b, cbd, flow, damping_on, euler, plate)
-        w_mid = semi_implicit(w, 0.5 * hh, acc, kd, plate)
-        acc_mid, kd_mid = self.rates(p, w_mid, m_b, cbd, flow, damping_on, euler, plate)
-        return damped(w, hh, acc_mid, kd_mid, plate), acc, kd
+        acc, kd = self.rates(p, w, m_b, cbd, flow, terms)
+        w_mid = semi_implicit(w, 0.5 * hh, acc, kd, terms)
+        acc_mid, kd_mid = self.rates(p, w_mid, m_b, cbd, flow, terms)
+        return damped(w, hh, acc_mid, kd_mid, terms), acc, kd
 
     @ti.func
-    def advance_one(self, p: ti.template(), i, x, v, q, w, h, aero_on: ti.template(),
-                    damping_on: ti.template(), euler: ti.template(), adaptive: ti.template(),
-                    plate: ti.template()):
+    def advance_one(self, p: ti.template(), i, x, v, q, w, h, terms: ti.template()):
         """One step of length h of chaff i from state (x, v, q, w): the new state and,
         when adaptive, the error estimate scaled by the tolerance (accept at <= 1).
 
@@ -376,39 +371,39 @@ class ChaffFields:
         sub-step. The velocity takes the trapezoid mean of the accelerations over the
         sub-step ends (Heun's method for nsub = 1), the position the mean velocity."""
         hs = h / p.nsub
-        f, m_b, cbd, flow = self.load(p, i, v, q, w, aero_on, damping_on, plate)
+        f, m_b, cbd, flow = self.load(p, i, v, q, w, terms)
         a0 = f / p.mass + p.gravity
         f_sum = 0.5 * f
         w0 = w
         acc0, kd0 = self.rt.vec3(0.0), self.rt.vec3(0.0)
         turn = self.rt.vec3(0.0)  # the rotation vector's departure from Euler's, h w0
         for k in range(p.nsub):
-            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, damping_on, euler, plate)
+            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, terms)
             if k == 0:
                 acc0, kd0 = acc, kd
             q = rotate_about(q, w, hs)
             turn += hs * (w - w0)
-            f, m_b, cbd, flow = self.load(p, i, v + (k + 1) * hs * a0, q, w, aero_on, damping_on, plate)
+            f, m_b, cbd, flow = self.load(p, i, v + (k + 1) * hs * a0, q, w, terms)
             f_sum += (0.5 if k == p.nsub - 1 else 1.0) * f
-            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, damping_on, euler, plate)
+            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, terms)
         a = f_sum / (p.nsub * p.mass) + p.gravity
         v_new = v + h * a
         x_new = x + 0.5 * h * (v + v_new)
         err = 0.0
-        if ti.static(adaptive):
+        if ti.static(terms.adaptive):
             # Differences to the embedded Euler step (semi-implicit in the damping), each
             # over its scale (docs/model.md, "Time stepping").
             speed = ti.max((v - p.wind).norm(), (v_new - p.wind).norm())
             e_v = h * (a - a0).norm() / (speed + V_FLOOR)
-            e_w = (w - semi_implicit(w0, h, acc0, kd0, plate)).norm() / (
+            e_w = (w - semi_implicit(w0, h, acc0, kd0, terms)).norm() / (
                 ti.max(w0.norm(), w.norm()) + speed / p.rate_length + TINY)
             err = ti.max(ti.max(e_v, e_w), turn.norm()) / p.rtol
         return x_new, v_new, q, w, err
 
     @ti.func
-    def land(self, p: ti.template(), x, v, w, g, ground_on: ti.template()):
+    def land(self, p: ti.template(), x, v, w, g, terms: ti.template()):
         """Ground plane: a chaff at or below it stops there, grounded."""
-        if ti.static(ground_on):
+        if ti.static(terms.ground):
             if x[1] <= p.ground_h:
                 x[1] = p.ground_h
                 v = self.rt.vec3(0.0)
@@ -417,9 +412,7 @@ class ChaffFields:
         return x, v, w, g
 
     @ti.func
-    def advance_all(self, nsteps, aero_on: ti.template(), damping_on: ti.template(),
-                    euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
-                    plate: ti.template()):
+    def advance_all(self, nsteps, terms: ti.template()):
         """Advance every airborne chaff by nsteps steps of dt or, adaptive, over the span
         nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md). A top-level loop
         of the kernel that calls it."""
@@ -428,7 +421,7 @@ class ChaffFields:
             p = self.params[None]
             x, v, q, w = self.pos[i], self.vel[i], self.quat[i], self.omega[i]
             g = self.grounded[i]
-            if ti.static(adaptive):
+            if ti.static(terms.adaptive):
                 span = nsteps * p.dt
                 h, t = self.h[i], 0.0
                 n_acc, n_rej = 0, 0
@@ -440,13 +433,12 @@ class ChaffFields:
                         hh = rest
                     elif 2.0 * h > rest:  # two equal steps rather than a sliver
                         hh = 0.5 * rest
-                    x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, hh, aero_on,
-                                                           damping_on, euler, adaptive, plate)
+                    x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, hh, terms)
                     fac = SAFETY / ti.sqrt(ti.max(err, 1e-12))  # error ~ h^2 (order 1 estimate)
                     if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
                         x, v, q, w = x1, v1, q1, w1
                         t = span if hh == rest else t + hh
-                        x, v, w, g = self.land(p, x, v, w, g, ground_on)
+                        x, v, w, g = self.land(p, x, v, w, g, terms)
                         h = ti.min(hh * ti.min(ti.max(fac, FAC_MIN), fac_max), p.dt_max)
                         fac_max = FAC_MAX
                         n_acc += 1
@@ -460,18 +452,15 @@ class ChaffFields:
             else:
                 for _ in range(nsteps):
                     if g == 0:
-                        x, v, q, w, err = self.advance_one(p, i, x, v, q, w, p.dt, aero_on,
-                                                           damping_on, euler, adaptive, plate)
-                        x, v, w, g = self.land(p, x, v, w, g, ground_on)
+                        x, v, q, w, err = self.advance_one(p, i, x, v, q, w, p.dt, terms)
+                        x, v, w, g = self.land(p, x, v, w, g, terms)
             self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
             self.normal[i] = quat_to_mat(q)[:, 1]
             self.grounded[i] = g
 
     def _step_kernel(self):
         @ti.kernel
-        def step(nsteps: ti.i32, aero_on: ti.template(), damping_on: ti.template(),
-                 euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
-                 plate: ti.template()):
-            self.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)
+        def step(nsteps: ti.i32, terms: ti.template()):
+            self.advance_all(nsteps, terms)
 
         return step

@@ -389,12 +389,10 @@ class InterferenceStage:
 
     @ti.kernel
     def refresh_step(self, inv_cell: float, branch: ti.template(), combine: ti.template(),
-                     nsteps: ti.i32, aero_on: ti.template(), damping_on: ti.template(),
-                     euler: ti.template(), ground_on: ti.template(), adaptive: ti.template(),
-                     plate: ti.template()):
+                     nsteps: ti.i32, terms: ti.template()):
         """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
         self.pick_layout()
         self.grid.fill(self.chaff.pos, inv_cell)
         self.sort_chaffs()
         self.factors(inv_cell, branch, combine)
-        self.chaff.advance_all(nsteps, aero_on, damping_on, euler, ground_on, adaptive, plate)
+        self.chaff.advance_all(nsteps, terms)

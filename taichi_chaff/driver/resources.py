@@ -42,8 +42,9 @@ def table_bytes(sc: Scenario) -> int:
 def grid_bytes(sc: Scenario) -> int:
     """Device bytes of the neighbour grid and the interference stage; zero when there is none."""
     from taichi_chaff.physics.interference import table_size
+    from taichi_chaff.physics.terms import Terms
 
-    if not (sc.interference.enabled and sc.aero.enabled):  # as Simulation builds it
+    if not Terms.of(sc).interference:  # as Simulation builds it
         return 0
     n, buckets = sc.chaff.count, table_size(sc.interference, sc.chaff.count)
     # HashGrid: cell (3 i32), bucket, entries (i32), sorted_pos (3 floats) per chaff;

@@ -16,6 +16,7 @@ from taichi_chaff.physics.damping import rate_parameter, rate_table, stream_rate
 from taichi_chaff.physics.interference import factors_bruteforce
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.physics.solver import G0, added_mass, model_inertia
+from taichi_chaff.physics.terms import Terms
 from taichi_chaff.scenario.schema import Scenario
 
 _TINY = 1e-12
@@ -37,11 +38,11 @@ class ReferenceStep:
         self.cp_sign = 1.0 if sc.aero.cp_arm == "physical" else -1.0
         a, b = sc.chaff.side_a_m, sc.chaff.side_b_m
         # The quasi-steady plate model (docs/model.md, "The quasi-steady plate model").
-        self.plate = sc.aero.model == "quasi_steady" and sc.aero.enabled
-        self.added_mass = added_mass(self.rho, a, b)[0] if self.plate and sc.aero.added_mass else 0.0
+        self.terms = Terms.of(sc)
+        self.added_mass = added_mass(self.rho, a, b)[0] if self.terms.plate and sc.aero.added_mass else 0.0
         self.half_diag = 0.5 * np.hypot(a, b)
         # The damping's E table of the model: in the free stream (u, xi), or in still air (u).
-        if self.plate:
+        if self.terms.plate:
             stream = stream_rate_table(a, b)
             self.stream_rates = RegularGridInterpolator(
                 (np.linspace(0, 1, stream.shape[0]), np.linspace(0, 1, stream.shape[1])), stream)
@@ -67,7 +68,7 @@ class ReferenceStep:
         """a_x', a_y' = k a_x' of every chaff by brute force; ones when disabled (an
         isolated chaff has no interference factors, so k of eq. 41 does not apply)."""
         sc = self.sc
-        if not (sc.interference.enabled and sc.aero.enabled):
+        if not self.terms.interference:
             ones = np.ones(len(st.pos))
             return ones, ones
         return factors_bruteforce(st.pos, st.vel, st.triad()[:, :, 1], st.grounded, sc)
@@ -131,12 +132,12 @@ class ReferenceStep:
     def load(self, v, q, w, ax, ay):
         """Force (ground; with the plate model, mass x (acceleration - gravity)), moment
         (body), broadside cx' and normal air speed |nd . vr| at attitudes q, rates w."""
-        if not self.sc.aero.enabled:
+        if not self.terms.aero:
             return np.zeros_like(v), np.zeros_like(v), np.zeros(len(v)), np.zeros(len(v))
         R = Rotation.from_quat(q).as_matrix()
         f, m_g, cbd = self.aero(v, R, ax, ay)
         flow = np.zeros((len(v), 2))
-        if self.plate:
+        if self.terms.plate:
             vr = v - np.asarray(self.sc.atmosphere.wind_m_s)
             f = self.plate_force(vr, R, w, f, ay)
             vn = np.abs(_dot(R[:, :, 1], vr)) * self.sc.aero.stream_damping
@@ -169,7 +170,7 @@ class ReferenceStep:
         k_z at w (and, with the plate model, the normal air speed vn): the kernel's
         ``rates``. flow: the normal air speed and the crossflow friction coefficient."""
         sc, I = self.sc, self.inertia
-        if sc.rotation.model == "euler":
+        if self.terms.euler:
             i_eff, gyro = np.broadcast_to(I, w.shape), np.cross(w, I * w) / I
         else:  # scalar J about the rotation axis, eqs. (16)-(18)
             wn, mn = np.linalg.norm(w, axis=1), np.linalg.norm(m_b, axis=1)
@@ -179,11 +180,11 @@ class ReferenceStep:
             i_eff, gyro = np.repeat(((d * d) @ I)[:, None], 3, axis=1), 0.0
         kd = np.zeros((len(w), 3))  # rates of w_x, w_y, w_z
         vn = flow[:, 0]
-        if sc.aero.enabled and sc.aero.damping == "strip":
+        if self.terms.damping:
             u = rate_parameter(w[:, 0], w[:, 2])
             wn = np.hypot(w[:, 0], w[:, 2])
             c = sc.aero.damping_scale * cbd * self.rho
-            if self.plate:  # in the free stream: docs/model.md, "The quasi-steady plate model"
+            if self.terms.plate:  # in the free stream: docs/model.md, "The quasi-steady plate model"
                 scale = vn + wn * self.half_diag
                 xi = np.where(scale > 0, vn / np.where(scale > 0, scale, 1.0), 1.0)
                 e = self.stream_rates(np.stack([u, xi], -1))
@@ -194,7 +195,7 @@ class ReferenceStep:
                 c = c * wn
             kd[:, 0] = c * e[:, 0] / i_eff[:, 0]
             kd[:, 2] = c * e[:, 1] / i_eff[:, 2]
-            if self.plate and sc.aero.spin_friction:
+            if self.terms.plate and sc.aero.spin_friction:
                 # von Karman's rotating disk of equal area, both faces: C_M = 3.87 / sqrt(Re)
                 r = np.sqrt(sc.chaff.side_a_m * sc.chaff.side_b_m / np.pi)
                 wy = np.abs(w[:, 1])
@@ -241,7 +242,7 @@ class ReferenceStep:
         v_new = v + dt * (f_sum / (nsub * self.mass) + gravity)
         x_new = st.pos + 0.5 * dt * (v + v_new)
         grounded = st.grounded.copy()
-        if sc.ground.enabled:
+        if self.terms.ground:
             hit = live & (x_new[:, 1] <= sc.ground.height_m)
             x_new[hit, 1] = sc.ground.height_m
             v_new[hit] = 0.0

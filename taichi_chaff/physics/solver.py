@@ -25,6 +25,7 @@ from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_table, stream_rate_table
 from taichi_chaff.physics.interference import equivalent_radius, reference_area, table_size
 from taichi_chaff.physics.launcher import CloudState, initial_cloud
+from taichi_chaff.physics.terms import Terms
 from taichi_chaff.scenario.schema import Scenario
 
 G0 = 9.80665  # standard gravity, m/s^2
@@ -80,7 +81,8 @@ class Simulation:
         self.np_dtype = rt.np_float
         table = scenario_table(sc.aero).device_table()
         damp = damping_rates(sc)
-        interference = sc.interference.enabled and sc.aero.enabled
+        self.terms = Terms.of(sc)
+        interference = self.terms.interference
         grid_size = table_size(sc.interference, sc.chaff.count) if interference else None
         key = (sc.chaff.count, table.values.shape[:3], damp.shape[:2], grid_size)
         self.fields, self.grid, self.wakes = rt.lend(self, key, lambda: self._make_fields(key))
@@ -92,7 +94,7 @@ class Simulation:
         atm = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k)
         m = sc.chaff.mass_kg
         vec3 = rt.vec3
-        plate = sc.aero.model == "quasi_steady"
+        plate = self.terms.plate
         m_a = added_mass(atm.density_kg_m3, sc.chaff.side_a_m, sc.chaff.side_b_m)[0]
         self.fields.params[None] = self.fields.Params(
             dt=sc.time.dt_s, nsub=sc.rotation.substeps, rho=atm.density_kg_m3,
@@ -112,9 +114,6 @@ class Simulation:
             spin_friction=1.0 if plate and sc.aero.spin_friction else 0.0,
             stream_damping=1.0 if plate and sc.aero.stream_damping else 0.0,
         )
-        self.flags = (sc.aero.enabled, sc.aero.enabled and sc.aero.damping == "strip",
-                      sc.rotation.model == "euler", sc.ground.enabled, sc.time.rtol is not None,
-                      plate and sc.aero.enabled)
         # The factors are refreshed every step before `dense_steps`, then every `every` steps.
         self.every = sc.interference.every_steps
         self.dense_steps = int(np.ceil(sc.interference.every_step_until_s / sc.time.dt_s - 1e-9))
@@ -168,7 +167,7 @@ class Simulation:
             self.wakes.refresh(*self.wake_args)
 
     def _refresh_step(self, k: int) -> None:
-        self.wakes.refresh_step(*self.wake_args, k, *self.flags)
+        self.wakes.refresh_step(*self.wake_args, k, self.terms)
 
     def set_state(self, st: CloudState) -> None:
         f, d = self.fields, self.np_dtype
@@ -206,7 +205,7 @@ class Simulation:
             if refresh:
                 self._refresh_step(k)
             else:
-                self.fields.step(k, *self.flags)
+                self.fields.step(k, self.terms)
             done += k
             self.steps += k
         self.time = self.steps * self.scenario.time.dt_s

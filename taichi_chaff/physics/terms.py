@@ -1,0 +1,36 @@
+"""The physics terms of a step, as one set of switches derived from the scenario.
+
+The Taichi step (``kernels/dynamics.py``, ``kernels/interference.py``) takes a
+:class:`Terms` as one compile-time argument and the NumPy oracle
+(``physics/reference.py``) reads the same object, so a new term is one field here, one
+schema section, one kernel function and one oracle function (docs/architecture.md,
+"Where new work goes").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from taichi_chaff.scenario.schema import Scenario
+
+
+@dataclass(frozen=True)
+class Terms:
+    """Which terms the step evaluates (hashable: Taichi compiles one variant per value)."""
+
+    aero: bool  # aerodynamic force and lift moment (sec. 2)
+    damping: bool  # the strip damping moment (eq. 19)
+    euler: bool  # Euler's equations; else the scalar J of eqs. (16)-(18)
+    ground: bool  # the ground plane
+    adaptive: bool  # per-chaff adaptive steps (time.rtol)
+    plate: bool  # the quasi-steady plate model's terms
+    interference: bool  # the wake factors of sec. 3.2
+
+    @classmethod
+    def of(cls, sc: Scenario) -> Terms:
+        aero = sc.aero.enabled
+        return cls(aero=aero, damping=aero and sc.aero.damping == "strip",
+                   euler=sc.rotation.model == "euler", ground=sc.ground.enabled,
+                   adaptive=sc.time.rtol is not None,
+                   plate=aero and sc.aero.model == "quasi_steady",
+                   interference=aero and sc.interference.enabled)
