@@ -17,6 +17,7 @@ quasi_steady`` (the ``plate`` switch) the force and moment gain the plate model'
 import taichi as ti
 
 TINY = 1e-12
+LN2 = 0.6931471805599453
 # Step-size control (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.4): safety factor,
 # bounds of the step's change per step; velocity floor of the error scale, m/s.
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
@@ -111,7 +112,8 @@ class ChaffFields:
             damping_scale=float, ground_h=float, tab_origin=rt.vec3, tab_step=rt.vec3,
             rtol=float, dt_max=float, dt_min=float, rate_length=float,
             added_mass=float, cr=float, half_diag=float, nu=float, spin_friction=float,
-            stream_damping=float)
+            stream_damping=float, wake_c0=rt.vec3, wake_e=rt.vec3, wake_speed=float,
+            wake_k=float, wake_r0sq=float, wake_s0=float)
         self.Params = ti.types.struct(**{k: dtype if v is float else v for k, v in members.items()})
         self.params = self.Params.field(shape=())
         self.pos = ti.Vector.field(3, dtype, shape=n)
@@ -119,6 +121,8 @@ class ChaffFields:
         self.quat = ti.Vector.field(4, dtype, shape=n)
         self.omega = ti.Vector.field(3, dtype, shape=n)  # body frame
         self.normal = ti.Vector.field(3, dtype, shape=n)  # nd, kept for later stages
+        self.air = ti.Vector.field(3, dtype, shape=n)  # air velocity at the last state
+        self.clock = ti.field(dtype, shape=())  # time at the start of a launch (the wake's)
         self.grounded = ti.field(ti.i32, shape=n)
         # Interference factors a_x', a_y' of eq. (6); 1 = isolated chaff.
         self.ax = ti.field(dtype, shape=n)
@@ -256,18 +260,43 @@ class ChaffFields:
         return f
 
     @ti.func
-    def load(self, p: ti.template(), i, v, q, w, terms: ti.template()):
+    def wake_along(self, p: ti.template(), c, e, x):
+        """The far wake's air velocity at x behind the base c of a carrier moving along e
+        (physics/wake.py; docs/model.md, "The carrier's wake")."""
+        d = c - x
+        s = d.dot(e)
+        u = 0.0
+        if s > 0.0:
+            rh2 = ti.pow(p.wake_k * (s + p.wake_s0), 2.0 / 3.0)
+            u = p.wake_speed * p.wake_r0sq / rh2 * ti.exp(-LN2 * (d.norm_sqr() - s * s) / rh2)
+        return u * e
+
+    @ti.func
+    def air_at(self, p: ti.template(), x, t, terms: ti.template()):
+        """Air velocity at x, time t: the wind, plus the carrier's wake and its ground image."""
+        out = p.wind
+        if ti.static(terms.wake):
+            c = p.wake_c0 + (p.wake_speed * t) * p.wake_e
+            out += self.wake_along(p, c, p.wake_e, x)
+            if ti.static(terms.ground):
+                mirror = self.rt.vec3(1.0, -1.0, 1.0)
+                image = c * mirror + self.rt.vec3(0.0, 2.0 * p.ground_h, 0.0)
+                out += self.wake_along(p, image, p.wake_e * mirror, x)
+        return out
+
+    @ti.func
+    def load(self, p: ti.template(), i, v, air, q, w, terms: ti.template()):
         """Aerodynamic force (ground frame; with the plate model, the force that over the
         mass gives the acceleration less gravity), moment (body frame), broadside cx' (the
         damping's c of eq. 19) and, with the plate model, the normal air speed |nd . vr| and
-        the skin friction's coefficient of the spin about the normal, at velocity v,
-        attitude q and body rate w."""
+        the skin friction's coefficient of the spin about the normal, at velocity v in
+        air moving at air, attitude q and body rate w."""
         f = self.rt.vec3(0.0)
         m_b = self.rt.vec3(0.0)
         cbd = 0.0
         flow = self.rt.vec2(0.0)
         if ti.static(terms.aero):
-            vr = v - p.wind
+            vr = v - air
             speed = vr.norm()
             nv = self.rt.vec3(0.0)
             q_s = 0.0
@@ -361,17 +390,20 @@ class ChaffFields:
         return damped(w, hh, acc_mid, kd_mid, terms), acc, kd
 
     @ti.func
-    def advance_one(self, p: ti.template(), i, x, v, q, w, h, terms: ti.template()):
-        """One step of length h of chaff i from state (x, v, q, w): the new state and,
-        when adaptive, the error estimate scaled by the tolerance (accept at <= 1).
+    def advance_one(self, p: ti.template(), i, x, v, q, w, t, h, terms: ti.template()):
+        """One step of length h of chaff i from state (x, v, q, w) at time t: the new state
+        and, when adaptive, the error estimate scaled by the tolerance (accept at <= 1).
 
         Rotation sub-steps of hs = h / nsub, Strang-split: half kick, exact rotation of
         the triad about omega, half kick; each sub-step's end is evaluated at the Euler
-        predictor of the velocity, v + t a(start), and its moment starts the next
-        sub-step. The velocity takes the trapezoid mean of the accelerations over the
-        sub-step ends (Heun's method for nsub = 1), the position the mean velocity."""
+        predictor of the velocity, v + t a(start), in the air at the Euler predictor of the
+        position, and its moment starts the next sub-step. The velocity takes the trapezoid
+        mean of the accelerations over the sub-step ends (Heun's method for nsub = 1), the
+        position the mean velocity."""
         hs = h / p.nsub
-        f, m_b, cbd, flow = self.load(p, i, v, q, w, terms)
+        air0 = self.air_at(p, x, t, terms)
+        air = air0
+        f, m_b, cbd, flow = self.load(p, i, v, air0, q, w, terms)
         a0 = f / p.mass + p.gravity
         f_sum = 0.5 * f
         w0 = w
@@ -383,7 +415,9 @@ class ChaffFields:
                 acc0, kd0 = acc, kd
             q = rotate_about(q, w, hs)
             turn += hs * (w - w0)
-            f, m_b, cbd, flow = self.load(p, i, v + (k + 1) * hs * a0, q, w, terms)
+            if ti.static(terms.wake):
+                air = self.air_at(p, x + (k + 1) * hs * v, t + (k + 1) * hs, terms)
+            f, m_b, cbd, flow = self.load(p, i, v + (k + 1) * hs * a0, air, q, w, terms)
             f_sum += (0.5 if k == p.nsub - 1 else 1.0) * f
             w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, terms)
         a = f_sum / (p.nsub * p.mass) + p.gravity
@@ -393,7 +427,7 @@ class ChaffFields:
         if ti.static(terms.adaptive):
             # Differences to the embedded Euler step (semi-implicit in the damping), each
             # over its scale (docs/model.md, "Time stepping").
-            speed = ti.max((v - p.wind).norm(), (v_new - p.wind).norm())
+            speed = ti.max((v - air0).norm(), (v_new - air).norm())
             e_v = h * (a - a0).norm() / (speed + V_FLOOR)
             e_w = (w - semi_implicit(w0, h, acc0, kd0, terms)).norm() / (
                 ti.max(w0.norm(), w.norm()) + speed / p.rate_length + TINY)
@@ -421,6 +455,9 @@ class ChaffFields:
             p = self.params[None]
             x, v, q, w = self.pos[i], self.vel[i], self.quat[i], self.omega[i]
             g = self.grounded[i]
+            t0 = 0.0
+            if ti.static(terms.wake):
+                t0 = self.clock[None]
             if ti.static(terms.adaptive):
                 span = nsteps * p.dt
                 h, t = self.h[i], 0.0
@@ -433,7 +470,7 @@ class ChaffFields:
                         hh = rest
                     elif 2.0 * h > rest:  # two equal steps rather than a sliver
                         hh = 0.5 * rest
-                    x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, hh, terms)
+                    x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t0 + t, hh, terms)
                     fac = SAFETY / ti.sqrt(ti.max(err, 1e-12))  # error ~ h^2 (order 1 estimate)
                     if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
                         x, v, q, w = x1, v1, q1, w1
@@ -450,13 +487,16 @@ class ChaffFields:
                 self.accepted[i] += n_acc
                 self.rejected[i] += n_rej
             else:
-                for _ in range(nsteps):
+                for k in range(nsteps):
                     if g == 0:
-                        x, v, q, w, err = self.advance_one(p, i, x, v, q, w, p.dt, terms)
+                        x, v, q, w, err = self.advance_one(p, i, x, v, q, w, t0 + k * p.dt, p.dt,
+                                                           terms)
                         x, v, w, g = self.land(p, x, v, w, g, terms)
             self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
             self.normal[i] = quat_to_mat(q)[:, 1]
             self.grounded[i] = g
+            if ti.static(terms.wake):
+                self.air[i] = self.air_at(p, x, t0 + nsteps * p.dt, terms)
 
     def _step_kernel(self):
         @ti.kernel

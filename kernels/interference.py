@@ -105,8 +105,7 @@ class InterferenceStage:
     def __init__(self, rt, chaff, grid):
         self.chaff, self.grid = chaff, grid
         self.Params = ti.types.struct(radius=rt.float, cutoff=rt.float, s_ref=rt.float,
-                                      k_lift=rt.float, min_factor=rt.float, zero_below=rt.float,
-                                      wind=rt.vec3)
+                                      k_lift=rt.float, min_factor=rt.float, zero_below=rt.float)
         self.params = self.Params.field(shape=())
         self.stack = ti.Vector.field(2, ti.i32, shape=())  # the stack's run axis and cells
         self.scanned = ti.field(ti.i64, shape=())  # candidates the last pass scanned
@@ -342,7 +341,7 @@ class InterferenceStage:
         for j in chaff.pos:
             p = self.params[None]
             ax = 1.0
-            vr = chaff.vel[j] - p.wind
+            vr = chaff.vel[j] - chaff.air[j]
             if chaff.grounded[j] == 0 and vr.norm() > TINY:
                 nv = vr / vr.norm()
                 xj = chaff.pos[j]

@@ -23,9 +23,9 @@ def float_bytes(precision: str) -> int:
 
 def chaff_field_bytes(precision: str) -> int:
     """Device bytes per chaff."""
-    # ChaffFields: pos, vel, omega, normal (3), quat (4), ax, ay, h (1) floats; grounded,
-    # accepted, rejected (i32)
-    return 19 * float_bytes(precision) + 3 * I32
+    # ChaffFields: pos, vel, omega, normal, air (3), quat (4), ax, ay, h (1) floats;
+    # grounded, accepted, rejected (i32)
+    return 22 * float_bytes(precision) + 3 * I32
 
 
 def table_bytes(sc: Scenario) -> int:

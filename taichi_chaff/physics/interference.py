@@ -98,15 +98,16 @@ def combine(c: np.ndarray, cfg: Interference) -> float:
     return max(1.0 - c.sum(), cfg.min_factor)
 
 
-def factors_bruteforce(pos, vel, nd, grounded, sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """a_x', a_y' of every chaff by checking every pair: O(N^2), for tests."""
+def factors_bruteforce(pos, vel, nd, grounded, sc: Scenario, air=None) -> tuple[np.ndarray, np.ndarray]:
+    """a_x', a_y' of every chaff by checking every pair: O(N^2), for tests; air: (N, 3) air
+    velocity at each chaff, else the wind."""
     cfg = sc.interference
     radius = equivalent_radius(sc.chaff.side_a_m, sc.chaff.side_b_m)
     cutoff = cfg.cutoff_radii * radius
     s_ref = reference_area(cfg, radius)
     n = len(pos)
     ax = np.ones(n)
-    vr = vel - np.asarray(sc.atmosphere.wind_m_s)
+    vr = vel - (np.asarray(sc.atmosphere.wind_m_s) if air is None else air)
     speed = np.linalg.norm(vr, axis=1)
     for j in range(n):
         if grounded[j] or speed[j] <= TINY:

@@ -14,9 +14,10 @@ from taichi_chaff.physics.aero import UniformTable, scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_parameter, rate_table, stream_rate_table
 from taichi_chaff.physics.interference import factors_bruteforce
-from taichi_chaff.physics.launcher import CloudState
+from taichi_chaff.physics.launcher import CloudState, carrier_speed
 from taichi_chaff.physics.solver import G0, added_mass, model_inertia
 from taichi_chaff.physics.terms import Terms
+from taichi_chaff.physics.wake import WakeModel
 from taichi_chaff.scenario.schema import Scenario
 
 _TINY = 1e-12
@@ -39,6 +40,7 @@ class ReferenceStep:
         a, b = sc.chaff.side_a_m, sc.chaff.side_b_m
         # The quasi-steady plate model (docs/model.md, "The quasi-steady plate model").
         self.terms = Terms.of(sc)
+        self.wake = WakeModel.of(sc, carrier_speed(sc)) if self.terms.wake else None
         self.added_mass = added_mass(self.rho, a, b)[0] if self.terms.plate and sc.aero.added_mass else 0.0
         self.half_diag = 0.5 * np.hypot(a, b)
         # The damping's E table of the model: in the free stream (u, xi), or in still air (u).
@@ -64,21 +66,28 @@ class ReferenceStep:
             out = out + w[:, None] * vals[i[:, 0] + bits[0], i[:, 1] + bits[1], i[:, 2] + bits[2]]
         return out
 
-    def interference(self, st: CloudState) -> tuple[np.ndarray, np.ndarray]:
-        """a_x', a_y' = k a_x' of every chaff by brute force; ones when disabled (an
-        isolated chaff has no interference factors, so k of eq. 41 does not apply)."""
+    def interference(self, st: CloudState, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """a_x', a_y' = k a_x' of every chaff at time t by brute force; ones when disabled
+        (an isolated chaff has no interference factors, so k of eq. 41 does not apply)."""
         sc = self.sc
         if not self.terms.interference:
             ones = np.ones(len(st.pos))
             return ones, ones
-        return factors_bruteforce(st.pos, st.vel, st.triad()[:, :, 1], st.grounded, sc)
+        return factors_bruteforce(st.pos, st.vel, st.triad()[:, :, 1], st.grounded, sc,
+                                  self.air(st.pos, t))
 
-    def aero(self, v, R, ax, ay):
-        """Force (ground), lift moment about the centre (ground), broadside cx'."""
+    def air(self, x, t: float) -> np.ndarray:
+        """(N, 3) air velocity at x, time t: the wind, plus the carrier's wake."""
+        out = np.broadcast_to(np.asarray(self.sc.atmosphere.wind_m_s, dtype=np.float64), x.shape)
+        return out + self.wake.velocity(x, t) if self.wake is not None else out.copy()
+
+    def aero(self, v, R, ax, ay, air):
+        """Force (ground), lift moment about the centre (ground), broadside cx', in air
+        moving at air."""
         sc = self.sc
         a, b = sc.chaff.side_a_m, sc.chaff.side_b_m
         nl, nd, nh = R[:, :, 0], R[:, :, 1], R[:, :, 2]
-        vr = v - np.asarray(sc.atmosphere.wind_m_s)
+        vr = v - air
         speed = np.linalg.norm(vr, axis=1)
         moving = speed > _TINY
         nv = vr / np.where(moving, speed, 1.0)[:, None]
@@ -129,16 +138,19 @@ class ReferenceStep:
             f = f - (ma / (m + ma)) * _dot(nd, f + weight)[:, None] * nd
         return f
 
-    def load(self, v, q, w, ax, ay):
+    def load(self, v, q, w, ax, ay, air=None):
         """Force (ground; with the plate model, mass x (acceleration - gravity)), moment
-        (body), broadside cx' and normal air speed |nd . vr| at attitudes q, rates w."""
+        (body), broadside cx' and normal air speed |nd . vr| at attitudes q, rates w, in air
+        moving at air (default: the wind)."""
+        if air is None:
+            air = np.asarray(self.sc.atmosphere.wind_m_s, dtype=np.float64)
         if not self.terms.aero:
             return np.zeros_like(v), np.zeros_like(v), np.zeros(len(v)), np.zeros(len(v))
         R = Rotation.from_quat(q).as_matrix()
-        f, m_g, cbd = self.aero(v, R, ax, ay)
+        f, m_g, cbd = self.aero(v, R, ax, ay, air)
         flow = np.zeros((len(v), 2))
         if self.terms.plate:
-            vr = v - np.asarray(self.sc.atmosphere.wind_m_s)
+            vr = v - air
             f = self.plate_force(vr, R, w, f, ay)
             vn = np.abs(_dot(R[:, :, 1], vr)) * self.sc.aero.stream_damping
             flow = np.stack([vn, self.crossflow_friction(vr, R)], -1)
@@ -215,17 +227,18 @@ class ReferenceStep:
         phi = np.where(z > 0.0, -np.expm1(-z) / np.where(z > 0.0, z, 1.0), 1.0)
         return w * np.exp(-z) + hh * acc * phi
 
-    def step(self, st: CloudState) -> CloudState:
-        """One fixed step of ``time.dt_s``, as the kernel's ``advance_one``: Heun's method
-        for the translation, the rotation Strang-split in sub-steps whose ends are taken
-        at the Euler predictor of the velocity (docs/model.md, "Time stepping")."""
+    def step(self, st: CloudState, t: float = 0.0) -> CloudState:
+        """One fixed step of ``time.dt_s`` from time t, as the kernel's ``advance_one``:
+        Heun's method for the translation, the rotation Strang-split in sub-steps whose ends
+        are taken at the Euler predictor of the velocity, in the air at the Euler predictor
+        of the position (docs/model.md, "Time stepping")."""
         sc = self.sc
         dt, nsub = sc.time.dt_s, sc.rotation.substeps
         h = dt / nsub
         live = st.grounded == 0
         v, q, w = st.vel.copy(), st.quat.copy(), st.omega.copy()
-        ax, ay = self.interference(st)
-        f, m_b, cbd, flow = self.load(v, q, w, ax, ay)
+        ax, ay = self.interference(st, t)
+        f, m_b, cbd, flow = self.load(v, q, w, ax, ay, self.air(st.pos, t))
         gravity = np.array([0.0, -G0, 0.0])
         a0 = f / self.mass + gravity
         f_sum = 0.5 * f
@@ -236,7 +249,8 @@ class ReferenceStep:
             q_new = (Rotation.from_quat(q) * turn).as_quat(canonical=False)
             q = np.where((wn * h > _TINY)[:, None], q_new, q)
             q /= np.linalg.norm(q, axis=1, keepdims=True)
-            f, m_b, cbd, flow = self.load(v + (k + 1) * h * a0, q, w, ax, ay)
+            air = self.air(st.pos + (k + 1) * h * v, t + (k + 1) * h)
+            f, m_b, cbd, flow = self.load(v + (k + 1) * h * a0, q, w, ax, ay, air)
             f_sum += (0.5 if k == nsub - 1 else 1.0) * f
             w = self.kick(w, m_b, 0.5 * h, cbd, flow)
         v_new = v + dt * (f_sum / (nsub * self.mass) + gravity)

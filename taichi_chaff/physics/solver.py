@@ -24,8 +24,9 @@ from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_table, stream_rate_table
 from taichi_chaff.physics.interference import equivalent_radius, reference_area, table_size
-from taichi_chaff.physics.launcher import CloudState, initial_cloud
+from taichi_chaff.physics.launcher import CloudState, carrier_speed, initial_cloud
 from taichi_chaff.physics.terms import Terms
+from taichi_chaff.physics.wake import WakeModel
 from taichi_chaff.scenario.schema import Scenario
 
 G0 = 9.80665  # standard gravity, m/s^2
@@ -90,6 +91,9 @@ class Simulation:
         self.fields.ay.fill(1.0)
         self.fields.coef.from_numpy(table.values.astype(self.np_dtype))
         self.fields.damp.from_numpy(damp.astype(self.np_dtype))
+        self.time = 0.0
+        self.steps = 0
+        self.wake = WakeModel.of(sc, carrier_speed(sc)) if self.terms.wake else None
         self.set_state(initial_cloud(sc) if state is None else state)
         atm = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k)
         m = sc.chaff.mass_kg
@@ -113,6 +117,7 @@ class Simulation:
             nu=atm.kinematic_viscosity_m2_s,
             spin_friction=1.0 if plate and sc.aero.spin_friction else 0.0,
             stream_damping=1.0 if plate and sc.aero.stream_damping else 0.0,
+            **self._wake_params(),
         )
         # The factors are refreshed every step before `dense_steps`, then every `every` steps.
         self.every = sc.interference.every_steps
@@ -120,8 +125,6 @@ class Simulation:
         self.interference = interference
         if interference:
             self._set_interference()
-        self.time = 0.0
-        self.steps = 0
 
     def _make_fields(self, key):
         n, coef_shape, damp_shape, grid_size = key
@@ -149,8 +152,7 @@ class Simulation:
         w = self.wakes
         w.params[None] = w.Params(radius=radius, cutoff=cutoff, s_ref=reference_area(cfg, radius),
                                   k_lift=cfg.lift_ratio, min_factor=cfg.min_factor,
-                                  zero_below=cfg.zero_below,
-                                  wind=self.rt.vec3(sc.atmosphere.wind_m_s))
+                                  zero_below=cfg.zero_below)
         branch = BRANCH_PRINTED if cfg.distance_branch == "printed" else BRANCH_SMOOTH
         combine = {"strongest": COMBINE_STRONGEST, "sum": COMBINE_SUM,
                    "product": COMBINE_PRODUCT}[cfg.combine]
@@ -160,6 +162,22 @@ class Simulation:
         # phase's foils lie on (docs/performance.md, "The dense phase")
         stack_axis = int(np.argmax(np.abs(sc.launcher.direction)))
         self.wakes.set_stack(stack_axis, int(cfg.cutoff_radii // 2))
+
+    def _wake_params(self) -> dict:
+        w, vec3 = self.wake, self.rt.vec3
+        if w is None:
+            return dict(wake_c0=vec3(0.0), wake_e=vec3(1.0, 0.0, 0.0), wake_speed=0.0, wake_k=1.0,
+                        wake_r0sq=0.0, wake_s0=0.0)
+        return dict(wake_c0=vec3(w.origin), wake_e=vec3(w.direction), wake_speed=w.speed,
+                    wake_k=w.k, wake_r0sq=w.r0sq, wake_s0=w.s0)
+
+    def air_velocity(self, x: np.ndarray, t: float) -> np.ndarray:
+        """(N, 3) air velocity at points x, time t: the wind, plus the carrier's wake."""
+        air = np.broadcast_to(np.asarray(self.scenario.atmosphere.wind_m_s, dtype=np.float64),
+                              np.shape(x)).copy()
+        if self.wake is not None:
+            air += self.wake.velocity(x, t)
+        return air
 
     def refresh(self) -> None:
         """Refresh the interference factors now, from the current state."""
@@ -177,6 +195,7 @@ class Simulation:
         f.omega.from_numpy(st.omega.astype(d))
         f.grounded.from_numpy(st.grounded.astype(np.int32))
         f.normal.from_numpy(st.triad()[:, :, 1].astype(d))
+        f.air.from_numpy(self.air_velocity(st.pos, self.time).astype(d))
         f.h.fill(self.scenario.time.dt_s)  # the first trial step of the adaptive stepping
         f.accepted.fill(0)
         f.rejected.fill(0)
@@ -202,6 +221,8 @@ class Simulation:
                 dense = self.steps < self.dense_steps
                 k = 1 if dense else min(k, self.every - self.steps % self.every)
                 refresh = dense or self.steps % self.every == 0
+            if self.wake is not None:
+                self.fields.clock[None] = self.steps * self.scenario.time.dt_s
             if refresh:
                 self._refresh_step(k)
             else:

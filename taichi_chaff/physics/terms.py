@@ -25,6 +25,7 @@ class Terms:
     adaptive: bool  # per-chaff adaptive steps (time.rtol)
     plate: bool  # the quasi-steady plate model's terms
     interference: bool  # the wake factors of sec. 3.2
+    wake: bool  # the carrier's far wake in the air velocity (carrier.wake)
 
     @classmethod
     def of(cls, sc: Scenario) -> Terms:
@@ -33,4 +34,5 @@ class Terms:
                    euler=sc.rotation.model == "euler", ground=sc.ground.enabled,
                    adaptive=sc.time.rtol is not None,
                    plate=aero and sc.aero.model == "quasi_steady",
-                   interference=aero and sc.interference.enabled)
+                   interference=aero and sc.interference.enabled,
+                   wake=aero and sc.carrier.wake.enabled)

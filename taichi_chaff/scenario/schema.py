@@ -40,10 +40,36 @@ class Atmosphere(_Strict):
     wind_m_s: Vec3 = (0.0, 0.0, 0.0)
 
 
+class Wake(_Strict):
+    """The carrier's far wake as an air velocity that every aerodynamic term sees
+    (docs/model.md, "The carrier's wake"). Off unless a drag is given: the paper does not
+    give the sled's."""
+
+    enabled: bool = False
+    drag_area_m2: Annotated[float, Field(gt=0, le=1000, description=(
+        "C_D A of the carrier, m^2 (or drag_n)"))] | None = None
+    drag_n: Annotated[float, Field(gt=0, le=1e7, description=(
+        "the carrier's drag at its speed, N (or drag_area_m2)"))] | None = None
+    axis_height_m: Annotated[float, Field(ge=-1e4, le=1e4, description=(
+        "height of the wake's axis; null: the launcher's"))] | None = None
+    spreading_rate: Annotated[float, Field(gt=0, le=2, description=(
+        "S = (U / u_s) d r_1/2 / ds of the axisymmetric far wake: 0.51, Pope 2000, "
+        "Table 5.3"))] = 0.51
+
+    @model_validator(mode="after")
+    def _one_drag(self):
+        if self.drag_area_m2 is not None and self.drag_n is not None:
+            raise ValueError("give one of drag_area_m2 or drag_n")
+        if self.enabled and self.drag_area_m2 is None and self.drag_n is None:
+            raise ValueError("enabled needs the carrier's drag_area_m2 or drag_n")
+        return self
+
+
 class Carrier(_Strict):
     mach: Annotated[float, Field(ge=0, le=3)] | None = None
     speed_m_s: Annotated[float, Field(ge=0, le=1500)] | None = None
     direction: Vec3 = (1.0, 0.0, 0.0)
+    wake: Wake = Wake()
 
     @field_validator("direction")
     @classmethod
