@@ -16,56 +16,14 @@ quasi_steady`` (the ``plate`` switch) the force and moment gain the plate model'
 
 import taichi as ti
 
-TINY = 1e-12
+from taichi_chaff.kernels import packets
+from taichi_chaff.kernels.rigid import TINY, quat_to_mat, rotate_about
+
 LN2 = 0.6931471805599453
 # Step-size control (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.4): safety factor,
 # bounds of the step's change per step; velocity floor of the error scale, m/s.
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
 V_FLOOR = 1.0
-
-
-@ti.func
-def quat_to_mat(q):
-    """Rotation matrix of the unit quaternion q = (x, y, z, w); columns nl, nd, nh."""
-    x, y, z, w = q[0], q[1], q[2], q[3]
-    return ti.Matrix([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-@ti.func
-def quat_mul(p, q):
-    """Hamilton product, scalar last."""
-    return ti.Vector([
-        p[3] * q[0] + p[0] * q[3] + p[1] * q[2] - p[2] * q[1],
-        p[3] * q[1] - p[0] * q[2] + p[1] * q[3] + p[2] * q[0],
-        p[3] * q[2] + p[0] * q[1] - p[1] * q[0] + p[2] * q[3],
-        p[3] * q[3] - p[0] * q[0] - p[1] * q[1] - p[2] * q[2],
-    ])
-
-
-@ti.func
-def rotate_about(q, w, h):
-    """Rotate the body by |w| h about w (body frame): exact, eqs. (22)-(31) (docs/model.md, "Rotation")."""
-    wn = w.norm()
-    out = q
-    if wn * h > TINY:
-        half = 0.5 * wn * h
-        sn, cs = 0.0, 0.0
-        if half < 0.05:
-            # Taylor series: the first omitted terms are below 1e-18 (round-off).
-            x2 = half * half
-            sn = half * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))))
-            cs = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0
-                                                                        * (1.0 - x2 / 90.0))))
-        else:
-            sn, cs = ti.sin(half), ti.cos(half)
-        dq = ti.Vector([0.0, 0.0, 0.0, cs])
-        dq[0:3] = w * (sn / wn)
-        out = quat_mul(q, dq)
-    return out * (1.0 / out.norm())
 
 
 @ti.func
@@ -100,7 +58,7 @@ class ChaffFields:
     """SoA state of N chaffs plus the coefficient and damping tables, and the step
     kernel, typed by the runtime ``rt`` (taichi_chaff.runtime.Runtime)."""
 
-    def __init__(self, rt, n: int, coef_shape, damp_shape):
+    def __init__(self, rt, n: int, coef_shape, damp_shape, packets: bool = False):
         self.rt, self.n = rt, n
         dtype = rt.float
         # Scalars of one simulation, in a 0-d struct field written once (``params``), which
@@ -113,7 +71,8 @@ class ChaffFields:
             rtol=float, dt_max=float, dt_min=float, rate_length=float,
             added_mass=float, cr=float, half_diag=float, nu=float, spin_friction=float,
             stream_damping=float, wake_c0=rt.vec3, wake_e=rt.vec3, wake_speed=float,
-            wake_k=float, wake_r0sq=float, wake_s0=float)
+            wake_k=float, wake_r0sq=float, wake_s0=float, pk_pitch=float, pk_cd_end=float,
+            pk_cd_side=float, pk_shed=float)
         self.Params = ti.types.struct(**{k: dtype if v is float else v for k, v in members.items()})
         self.params = self.Params.field(shape=())
         self.pos = ti.Vector.field(3, dtype, shape=n)
@@ -134,6 +93,12 @@ class ChaffFields:
         self.h = ti.field(dtype, shape=n)
         self.accepted = ti.field(ti.i32, shape=n)
         self.rejected = ti.field(ti.i32, shape=n)
+        # Packets (kernels/packets.py): foils in each entity, of them at launch, the leader and
+        # release rank of a foil in a packet, foils shed and not yet released, exposed faces
+        m = n if packets else 1
+        self.count, self.size, self.owner, self.rank, self.faces = (
+            ti.field(ti.i32, shape=m) for _ in range(5))
+        self.shed = ti.field(dtype, shape=m)
         self.step = self._step_kernel()
 
     @ti.func
@@ -446,10 +411,30 @@ class ChaffFields:
         return x, v, w, g
 
     @ti.func
+    def advance_entity(self, p: ti.template(), i, x, v, q, w, t, h, n_in, terms: ti.template()):
+        """``advance_one`` for a foil; with packets, the packet's step (kernels/packets.py)
+        for an entity of n_in > 1 foils. Also returns the foils shed over the step."""
+        x1, v1, q1, w1, err, shed = x, v, q, w, 0.0, 0.0
+        if ti.static(terms.packets):
+            if n_in > 1:
+                air0 = self.air_at(p, x, t, terms)
+                air1 = self.air_at(p, x + h * v, t + h, terms)
+                dv, speed = 0.0, 0.0
+                x1, v1, q1, dv, speed, shed = packets.packet_step(self, p, x, v, q, w, air0, air1, h,
+                                                                  n_in)
+                if ti.static(terms.adaptive):
+                    err = dv / (speed + V_FLOOR) / p.rtol
+            else:
+                x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t, h, terms)
+        else:
+            x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t, h, terms)
+        return x1, v1, q1, w1, err, shed
+
+    @ti.func
     def advance_all(self, nsteps, terms: ti.template()):
         """Advance every airborne chaff by nsteps steps of dt or, adaptive, over the span
-        nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md). A top-level loop
-        of the kernel that calls it."""
+        nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md); with packets, then
+        release the foils they shed. Top-level loops of the kernel that calls it."""
         ti.loop_config(block_dim=32)  # small blocks: a 1000-chaff cloud still fills every core
         for i in self.pos:
             p = self.params[None]
@@ -458,6 +443,9 @@ class ChaffFields:
             t0 = 0.0
             if ti.static(terms.wake):
                 t0 = self.clock[None]
+            n_in, shed, faces = 1, 0.0, 0
+            if ti.static(terms.packets):
+                n_in, shed, faces = self.count[i], self.shed[i], self.faces[i]
             if ti.static(terms.adaptive):
                 span = nsteps * p.dt
                 h, t = self.h[i], 0.0
@@ -470,11 +458,17 @@ class ChaffFields:
                         hh = rest
                     elif 2.0 * h > rest:  # two equal steps rather than a sliver
                         hh = 0.5 * rest
-                    x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t0 + t, hh, terms)
+                    x1, v1, q1, w1, err, d_shed = self.advance_entity(p, i, x, v, q, w, t0 + t, hh,
+                                                                      n_in, terms)
                     fac = SAFETY / ti.sqrt(ti.max(err, 1e-12))  # error ~ h^2 (order 1 estimate)
                     if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
                         x, v, q, w = x1, v1, q1, w1
                         t = span if hh == rest else t + hh
+                        if ti.static(terms.packets):
+                            if n_in > 1:
+                                air = self.air_at(p, x, t0 + t, terms)
+                                n_in, shed, faces, x = packets.shed_foils(p, x, v - air, q, n_in,
+                                                                          shed + d_shed)
                         x, v, w, g = self.land(p, x, v, w, g, terms)
                         h = ti.min(hh * ti.min(ti.max(fac, FAC_MIN), fac_max), p.dt_max)
                         fac_max = FAC_MAX
@@ -489,14 +483,23 @@ class ChaffFields:
             else:
                 for k in range(nsteps):
                     if g == 0:
-                        x, v, q, w, err = self.advance_one(p, i, x, v, q, w, t0 + k * p.dt, p.dt,
-                                                           terms)
+                        x, v, q, w, err, d_shed = self.advance_entity(p, i, x, v, q, w, t0 + k * p.dt,
+                                                                      p.dt, n_in, terms)
+                        if ti.static(terms.packets):
+                            if n_in > 1:
+                                air = self.air_at(p, x, t0 + (k + 1) * p.dt, terms)
+                                n_in, shed, faces, x = packets.shed_foils(p, x, v - air, q, n_in,
+                                                                          shed + d_shed)
                         x, v, w, g = self.land(p, x, v, w, g, terms)
             self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
             self.normal[i] = quat_to_mat(q)[:, 1]
             self.grounded[i] = g
             if ti.static(terms.wake):
                 self.air[i] = self.air_at(p, x, t0 + nsteps * p.dt, terms)
+            if ti.static(terms.packets):
+                self.count[i], self.shed[i], self.faces[i] = n_in, shed, faces
+        if ti.static(terms.packets):
+            packets.release_pass(self)
 
     def _step_kernel(self):
         @ti.kernel

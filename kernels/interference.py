@@ -9,7 +9,7 @@ Contributions are combined by the scenario's rule; ``a_y' = k a_x'`` (eq. 41).
 
 import taichi as ti
 
-from taichi_chaff.kernels.dynamics import TINY
+from taichi_chaff.kernels.rigid import TINY
 from taichi_chaff.kernels.trig import acos_unit
 
 BRANCH_SMOOTH, BRANCH_PRINTED = 0, 1

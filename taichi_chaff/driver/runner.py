@@ -14,7 +14,8 @@ from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.driver.observers import Output, Run, is_finite
 from taichi_chaff.driver.resources import check_resources
 from taichi_chaff.driver.schedule import schedule
-from taichi_chaff.physics.launcher import CloudState, initial_cloud
+from taichi_chaff.physics.launcher import CloudState
+from taichi_chaff.physics.packets import launch
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
 from taichi_chaff.scenario.schema import Scenario
@@ -53,10 +54,10 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
     r = Run(sc, schedule(sc), out, keep, progress, plots, arch, threads)
     visits = r.schedule.outputs | set(r.frames)
     check_resources(sc, out, keep and sc.output.snapshots, len(visits))
-    start = initial_cloud(sc)
+    start, packets = launch(sc)
     for kind in Output.registry:
         kind.check(r, start)
-    sim = Simulation(sc, arch=arch, threads=threads, state=start)
+    sim = Simulation(sc, arch=arch, threads=threads, state=start, layout=packets)
     r.device = sim.arch
     outputs = []
     interrupted = False

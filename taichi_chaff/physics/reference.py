@@ -15,6 +15,7 @@ from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_parameter, rate_table, stream_rate_table
 from taichi_chaff.physics.interference import factors_bruteforce
 from taichi_chaff.physics.launcher import CloudState, carrier_speed
+from taichi_chaff.physics.packets import PacketModel
 from taichi_chaff.physics.solver import G0, added_mass, model_inertia
 from taichi_chaff.physics.terms import Terms
 from taichi_chaff.physics.wake import WakeModel
@@ -226,6 +227,24 @@ class ReferenceStep:
         z = hh * kd
         phi = np.where(z > 0.0, -np.expm1(-z) / np.where(z > 0.0, z, 1.0), 1.0)
         return w * np.exp(-z) + hh * acc * phi
+
+    def packet_step(self, st: CloudState, n: np.ndarray, t: float = 0.0) -> CloudState:
+        """One fixed step of ``time.dt_s`` of packets of n foils from time t (the kernel's
+        ``packets.packet_step``): Heun's method on the brick's drag and gravity in the air
+        at the start and at the Euler predictor of the position, the spin held; no shedding."""
+        dt, pk, rho = self.sc.time.dt_s, PacketModel.of(self.sc), self.rho
+        mass = n * self.mass
+        gravity = np.array([0.0, -G0, 0.0])
+        r0 = Rotation.from_quat(st.quat)
+        r1 = r0 * Rotation.from_rotvec(st.omega * dt)
+        a0 = pk.force(st.vel - self.air(st.pos, t), r0.as_matrix(), n, rho) / mass[:, None] + gravity
+        v1 = st.vel + dt * a0
+        air1 = self.air(st.pos + dt * st.vel, t + dt)
+        a1 = pk.force(v1 - air1, r1.as_matrix(), n, rho) / mass[:, None] + gravity
+        v_new = st.vel + 0.5 * dt * (a0 + a1)
+        return CloudState(pos=st.pos + 0.5 * dt * (st.vel + v_new), vel=v_new,
+                          quat=r1.as_quat(canonical=False), omega=st.omega.copy(),
+                          grounded=st.grounded.copy())
 
     def step(self, st: CloudState, t: float = 0.0) -> CloudState:
         """One fixed step of ``time.dt_s`` from time t, as the kernel's ``advance_one``:

@@ -20,11 +20,13 @@ from taichi_chaff.kernels.interference import (
     COMBINE_SUM,
     InterferenceStage,
 )
+from taichi_chaff.kernels.packets import IN_PACKET
 from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.damping import rate_table, stream_rate_table
 from taichi_chaff.physics.interference import equivalent_radius, reference_area, table_size
-from taichi_chaff.physics.launcher import CloudState, carrier_speed, initial_cloud
+from taichi_chaff.physics.launcher import CloudState, carrier_speed
+from taichi_chaff.physics.packets import PacketLayout, PacketModel, launch
 from taichi_chaff.physics.terms import Terms
 from taichi_chaff.physics.wake import WakeModel
 from taichi_chaff.scenario.schema import Scenario
@@ -75,7 +77,7 @@ class Simulation:
     """
 
     def __init__(self, scenario: Scenario, arch: str = "cpu", threads: int | None = None,
-                 state: CloudState | None = None):
+                 state: CloudState | None = None, layout: PacketLayout | None = None):
         sc = self.scenario = scenario
         rt = self.rt = runtime.init(arch, sc.numerics.precision, threads)
         self.arch = rt.arch
@@ -85,7 +87,7 @@ class Simulation:
         self.terms = Terms.of(sc)
         interference = self.terms.interference
         grid_size = table_size(sc.interference, sc.chaff.count) if interference else None
-        key = (sc.chaff.count, table.values.shape[:3], damp.shape[:2], grid_size)
+        key = (sc.chaff.count, table.values.shape[:3], damp.shape[:2], grid_size, self.terms.packets)
         self.fields, self.grid, self.wakes = rt.lend(self, key, lambda: self._make_fields(key))
         self.fields.ax.fill(1.0)
         self.fields.ay.fill(1.0)
@@ -94,7 +96,9 @@ class Simulation:
         self.time = 0.0
         self.steps = 0
         self.wake = WakeModel.of(sc, carrier_speed(sc)) if self.terms.wake else None
-        self.set_state(initial_cloud(sc) if state is None else state)
+        if state is None:
+            state, layout = launch(sc)
+        self.set_state(state, layout)
         atm = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k)
         m = sc.chaff.mass_kg
         vec3 = rt.vec3
@@ -117,7 +121,7 @@ class Simulation:
             nu=atm.kinematic_viscosity_m2_s,
             spin_friction=1.0 if plate and sc.aero.spin_friction else 0.0,
             stream_damping=1.0 if plate and sc.aero.stream_damping else 0.0,
-            **self._wake_params(),
+            **self._wake_params(), **self._packet_params(),
         )
         # The factors are refreshed every step before `dense_steps`, then every `every` steps.
         self.every = sc.interference.every_steps
@@ -127,8 +131,8 @@ class Simulation:
             self._set_interference()
 
     def _make_fields(self, key):
-        n, coef_shape, damp_shape, grid_size = key
-        fields = ChaffFields(self.rt, n, coef_shape, damp_shape)
+        n, coef_shape, damp_shape, grid_size, packets = key
+        fields = ChaffFields(self.rt, n, coef_shape, damp_shape, packets)
         if not grid_size:
             return fields, None, None
         grid = HashGrid(n, grid_size, self.rt.float)
@@ -179,6 +183,13 @@ class Simulation:
             air += self.wake.velocity(x, t)
         return air
 
+    def _packet_params(self) -> dict:
+        sc = self.scenario
+        if not self.terms.packets:
+            return dict(pk_pitch=0.0, pk_cd_end=0.0, pk_cd_side=0.0, pk_shed=0.0)
+        m = PacketModel.of(sc)
+        return dict(pk_pitch=m.pitch, pk_cd_end=m.cd_end, pk_cd_side=m.cd_side, pk_shed=m.shed)
+
     def refresh(self) -> None:
         """Refresh the interference factors now, from the current state."""
         if self.interference:
@@ -187,7 +198,9 @@ class Simulation:
     def _refresh_step(self, k: int) -> None:
         self.wakes.refresh_step(*self.wake_args, k, self.terms)
 
-    def set_state(self, st: CloudState) -> None:
+    def set_state(self, st: CloudState, layout: PacketLayout | None = None) -> None:
+        """Load a cloud state; with packets, in the packets of ``layout`` (None: every
+        foil flies free)."""
         f, d = self.fields, self.np_dtype
         f.pos.from_numpy(st.pos.astype(d))
         f.vel.from_numpy(st.vel.astype(d))
@@ -199,11 +212,37 @@ class Simulation:
         f.h.fill(self.scenario.time.dt_s)  # the first trial step of the adaptive stepping
         f.accepted.fill(0)
         f.rejected.fill(0)
+        if self.terms.packets:
+            self._set_packets(st, layout)
+
+    def _set_packets(self, st: CloudState, lay: PacketLayout | None) -> None:
+        f, n = self.fields, len(st.pos)
+        if lay is None:
+            lay = PacketLayout(owner=np.arange(n, dtype=np.int32), rank=np.zeros(n, np.int32),
+                               size=np.ones(n, np.int32))
+        f.owner.from_numpy(lay.owner)
+        f.rank.from_numpy(lay.rank)
+        f.size.from_numpy(lay.size)
+        f.count.from_numpy(np.where(lay.rank == 0, lay.size, 0).astype(np.int32))
+        f.shed.fill(0.0)
+        f.faces.fill(0)
+        packed = (lay.rank > 0) & (st.grounded == 0)
+        f.grounded.from_numpy(np.where(packed, IN_PACKET, st.grounded).astype(np.int32))
 
     def state(self) -> CloudState:
         f = self.fields
+        grounded = f.grounded.to_numpy()
+        if self.terms.packets:  # a foil in a packet flies with it
+            grounded = (grounded == 1).astype(np.int32)
         return CloudState(pos=f.pos.to_numpy(), vel=f.vel.to_numpy(), quat=f.quat.to_numpy(),
-                          omega=f.omega.to_numpy(), grounded=f.grounded.to_numpy())
+                          omega=f.omega.to_numpy(), grounded=grounded)
+
+    def packed(self) -> int:
+        """Foils still in packets, their leaders included (0 without packets)."""
+        if not self.terms.packets:
+            return 0
+        count = self.fields.count.to_numpy()
+        return int(np.sum(count[count > 1]))
 
     def step_counts(self) -> tuple[int, int]:
         """Steps accepted and rejected over all chaffs since ``set_state``; with fixed steps,

@@ -26,6 +26,7 @@ class Terms:
     plate: bool  # the quasi-steady plate model's terms
     interference: bool  # the wake factors of sec. 3.2
     wake: bool  # the carrier's far wake in the air velocity (carrier.wake)
+    packets: bool  # the launch stack as packets that shed foils (packets)
 
     @classmethod
     def of(cls, sc: Scenario) -> Terms:
@@ -35,4 +36,5 @@ class Terms:
                    adaptive=sc.time.rtol is not None,
                    plate=aero and sc.aero.model == "quasi_steady",
                    interference=aero and sc.interference.enabled,
-                   wake=aero and sc.carrier.wake.enabled)
+                   wake=aero and sc.carrier.wake.enabled,
+                   packets=aero and sc.packets.enabled)

@@ -116,6 +116,27 @@ class Launcher(_Strict):
         return _unit(v, "direction")
 
 
+class Packets(_Strict):
+    """The launch stack as packets of foils that fly as bricks and shed foils from their
+    exposed faces (docs/model.md, "Packets"); off in the shipped scenarios."""
+
+    enabled: bool = False
+    foils_per_packet: Annotated[int, Field(ge=2, le=50_000_000, strict=True, description=(
+        "foils of each packet, in stack order; null: the whole stack is one packet"))] | None = None
+    cd_end: Annotated[float, Field(gt=0, le=3, description=(
+        "drag coefficient of the end faces (a x b) in flow normal to them: 1.05, a block "
+        "face-on (Hoerner 1965, ch. 3)"))] = 1.05
+    cd_side: Annotated[float, Field(gt=0, le=3, description=(
+        "drag coefficient of the side faces in flow normal to them: 1.2, a rectangular "
+        "prism of finite length across the flow (Hoerner 1965, ch. 3)"))] = 1.2
+    face_cp: Annotated[float, Field(ge=-3, lt=0, description=(
+        "pressure coefficient on an exposed face, which pulls its outer foil off: -0.5, "
+        "separated-flow suction (docs/model.md, 'Packets')"))] = -0.5
+    release_chords: Annotated[float, Field(gt=0, le=100, description=(
+        "distance an outer foil moves before it is free and uncovers the next, in chords "
+        "sqrt(a b)"))] = 1.0
+
+
 class Aero(_Strict):
     """Aerodynamic forces and moments: the coefficient table (docs/aero_table.md), the
     centre-of-pressure arm and the damping moment (docs/model.md)."""
@@ -289,6 +310,7 @@ class Scenario(_Strict):
     atmosphere: Atmosphere = Atmosphere()
     carrier: Carrier = Carrier(mach=0.7)
     launcher: Launcher = Launcher()
+    packets: Packets = Packets()
     aero: Aero = Aero()
     interference: Interference = Interference()
     rotation: Rotation = Rotation()
