@@ -142,7 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
                  "taichi-chaff validate --seeds 5",
                  "taichi-chaff validate --count 200 -o quick.md   # a quick look",
                  "taichi-chaff validate --set aero.preset=physical -o physical.md",
-                 "taichi-chaff validate --plates -o renders/plates")
+                 "taichi-chaff validate --plates -o renders/plates",
+                 "taichi-chaff validate --parts -o renders/parts")
     v.add_argument("-o", "--out",
                    help="the report (Markdown), also printed; default validation.md. With --plates "
                         "a new or empty directory, default plates/")
@@ -158,6 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "plate in a wind (autorotation) and a release at Ma 0.7, for each preset; "
                         "prints the summary and writes plates.json, summary.csv, summary.md and "
                         "free_fall.png, autorotation.png, release.png to -o (several minutes)")
+    v.add_argument("--parts", action="store_true",
+                   help="instead, the parts of the cloud model against their laws (docs/plates.md): "
+                        "one foil's relaxation (Lin, Letchford & Holmes 2006), the carrier's wake, "
+                        "a packet's shedding; writes parts.json, summary.md, parts.png to -o")
     _common(v)
     b = _command(sub, "bench", "chaff-steps (or, with --render, frames) per second, as JSON",
                  "taichi-chaff bench --sizes 1e3,1e4 --steps 10 > bench.json",
@@ -306,6 +311,17 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_validate(args) -> int:
+    if args.plates and args.parts:
+        raise ConfigError("give one of --plates and --parts")
+    if args.parts:
+        from taichi_chaff.ops.parts import run_parts
+
+        if args.count != 1000 or args.seeds != 1 or args.set:
+            raise ConfigError("--count, --seeds and --set apply to the paper's tables, not to --parts")
+        out = Path(args.out or "parts")
+        run_parts(out, arch=args.arch, threads=args.threads, quiet=args.quiet)
+        _note(args, f"parts written to {out} (parts.json, summary.md, parts.png)")
+        return 0
     if args.plates:
         from taichi_chaff.ops.plates import run_plates
 

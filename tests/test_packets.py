@@ -11,13 +11,13 @@ wind and falling in still air against the packet's ODE with a continuous foil co
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.spatial.transform import Rotation
 
 from taichi_chaff.errors import ConfigError
+from taichi_chaff.ops.parts import packet_ode
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.physics.packets import PacketLayout, PacketModel, layout, packed_cloud
 from taichi_chaff.physics.reference import ReferenceStep
-from taichi_chaff.physics.solver import G0, Simulation
+from taichi_chaff.physics.solver import Simulation
 
 from helpers import isolated, random_unit_quat, scenario
 
@@ -110,21 +110,6 @@ def test_packet_step_matches_the_oracle(ti_arch):
     assert np.all(got.pos == got.pos[lay.owner])  # the foils ride with their leaders
 
 
-def ode_packet(sc, vel0, nd, n0, wind, t_end):
-    """The packet's motion with a continuous foil count n: dv/dt = F(v - U, n) / (n m) + g,
-    dn/dt = -rate(v - U), at a fixed attitude with normal nd."""
-    pk = PacketModel.of(sc)
-    R = Rotation.align_vectors([nd], [[0.0, 1.0, 0.0]])[0].as_matrix()[None]
-
-    def rhs(t, y):
-        vr = y[:3] - wind
-        f = pk.force(vr[None], R, np.array([y[3]]), RHO)[0]
-        return [*(f / (y[3] * pk.mass) + [0.0, -G0, 0.0]), -pk.shed_rate(vr[None], nd[None], RHO)[0]]
-
-    sol = solve_ivp(rhs, (0.0, t_end), [*vel0, n0], rtol=1e-9, atol=1e-9)
-    return sol.y[:3, -1], sol.y[3, -1]
-
-
 @pytest.mark.parametrize("wind,vel0", [((100.0, 0.0, 0.0), (0.0, 0.0, 0.0)),  # at rest in a wind
                                        ((0.0, 0.0, 0.0), (0.0, -30.0, 0.0))])  # falling, still air
 def test_packet_sheds_as_its_ode(wind, vel0):
@@ -137,8 +122,8 @@ def test_packet_sheds_as_its_ode(wind, vel0):
                     grounded=np.zeros(n0, np.int32))
     sim = Simulation(sc, state=st, layout=lay)
     sim.advance(round(t_end / sc.time.dt_s))
-    v_ode, n_ode = ode_packet(sc, np.array(vel0, float), np.array([0.0, 1.0, 0.0]), n0,
-                              np.array(wind), t_end)
+    v_ode, n_ode = (a[-1] for a in packet_ode(sc, np.array(vel0, float), np.array([0.0, 1.0, 0.0]),
+                                               n0, np.array(wind), np.array([t_end])))
     lead = lay.leaders[0]
     assert n0 - n_ode > 5  # it shed
     assert n_ode - 0.5 <= sim.packed() <= n_ode + 1.0  # the kernel releases whole foils

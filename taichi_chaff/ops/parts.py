@@ -1,0 +1,202 @@
+"""The parts of the cloud model, each against its published law or its derivation
+(``taichi-chaff validate --parts``; docs/plates.md, "The parts of the cloud model"):
+
+- one foil released at the carrier's speed against Lin, Letchford & Holmes's law for
+  plates released into a wind (J. Wind Eng. Ind. Aerodyn. 94, 2006, 51-76):
+  u/U = 1 - exp(-sqrt(2 C K x*)), C = 0.91, K = rho U^2 A / (2 m g), x* = g x / U^2;
+- the carrier's wake along its axis against the similarity laws u_s ~ s^(-2/3),
+  r_h ~ s^(1/3) (Pope 2000, sec. 5.4.4);
+- a packet shedding in a wind and falling in still air against the packet's ODE with a
+  continuous foil count.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
+
+from taichi_chaff.outdir import check_output_dir
+from taichi_chaff.physics.atmosphere import isa
+from taichi_chaff.physics.launcher import CloudState, carrier_speed
+from taichi_chaff.physics.packets import PacketModel, layout
+from taichi_chaff.physics.solver import G0, Simulation
+from taichi_chaff.physics.wake import WakeModel
+from taichi_chaff.scenario.load import load_scenario
+
+LIN_C = 0.91  # Lin, Letchford & Holmes 2006, their fit
+LEVELS = (0.5, 0.9)  # u/U at which the distances are compared
+# Tolerance on the distance to each level: the law was fitted on plates of K of order
+# 1-100 and is used here at K 4.5e3-1.3e4
+LIN_FACTOR = 2.5
+FOILS = {"aluminium": 2700.0, "iron": 7800.0}
+BASE = ["cameras=[]", "aero.preset=physical", "interference.enabled=false", "ground.enabled=false"]
+
+
+def lin_law_distance(level: float, K: float, speed: float) -> float:
+    """x at which Lin et al.'s law reaches u/U = level, m."""
+    return np.log(1.0 / (1.0 - level)) ** 2 / (2.0 * LIN_C * K) * speed**2 / G0
+
+
+def relaxation(density: float, n: int = 32, duration: float = 0.2, arch: str = "cpu",
+               threads: int | None = None) -> dict:
+    """n foils of the physical preset released at the carrier's speed in still air, at the
+    launcher's random attitudes, without interference: the distances (in the carrier's
+    frame, the wind frame of the experiments) at which u/U = 1 - V_x/U reaches LEVELS."""
+    sc = load_scenario(None, [*BASE, f"chaff.count={n}", f"chaff.density_kg_m3={density}",
+                              "launcher.speed_m_s=0", "launcher.speed_dispersion_m_s=0",
+                              f"time.duration_s={duration}"])
+    speed = carrier_speed(sc)
+    rho = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k).density_kg_m3
+    K = rho * speed**2 * sc.chaff.side_a_m * sc.chaff.side_b_m / (2.0 * sc.chaff.mass_kg * G0)
+    u, x = [], []
+    with Simulation(sc, arch=arch, threads=threads) as sim:
+        x0 = sim.state().pos[:, 0].copy()
+        while sim.time < duration - 1e-12:
+            sim.advance(20)
+            st = sim.state()
+            u.append(1.0 - st.vel[:, 0] / speed)
+            x.append(speed * sim.time - (st.pos[:, 0] - x0))
+    u, x = np.array(u), np.array(x)
+    out = {"density_kg_m3": density, "K": K, "speed_m_s": speed, "levels": {}}
+    for level in LEVELS:
+        reach = np.array([np.interp(level, np.maximum.accumulate(u[:, j]), x[:, j]) for j in range(n)])
+        out["levels"][level] = {"ours_median_m": float(np.median(reach)), "ours_min_m": float(reach.min()),
+                                "ours_max_m": float(reach.max()),
+                                "law_m": float(lin_law_distance(level, K, speed))}
+    out["curve"] = {"k_x_star": (K * G0 * np.median(x, axis=1) / speed**2).tolist(),
+                    "u_over_U": np.median(u, axis=1).tolist()}
+    return out
+
+
+def wake_axis(drag_area: float = 0.6) -> dict:
+    """The wake of a carrier of C_D A = drag_area (m^2) at the sled's speed along its axis:
+    the centre-line deficit and the half-width against the far-wake power laws."""
+    sc = load_scenario(None, [*BASE, "carrier.wake.enabled=true", f"carrier.wake.drag_area_m2={drag_area}"])
+    w = WakeModel.of(sc, carrier_speed(sc))
+    s = np.geomspace(0.1, 300.0, 60)
+    u0 = w.deficit(s, 0.0)
+    rh = np.cbrt(w.k * (s + w.s0))
+    return {"drag_area_m2": drag_area, "speed_m_s": w.speed, "s_m": s.tolist(),
+            "u_s_over_U": (u0 / w.speed).tolist(), "half_width_m": rh.tolist(),
+            "far_slope_u": float(np.polyfit(np.log(s[-10:]), np.log(u0[-10:]), 1)[0]),
+            "far_slope_r": float(np.polyfit(np.log(s[-10:]), np.log(rh[-10:]), 1)[0])}
+
+
+def packet_ode(sc, vel0, nd, n0: int, wind, times) -> tuple[np.ndarray, np.ndarray]:
+    """The packet's velocity and continuous foil count at ``times``:
+    dv/dt = F(v - U, n) / (n m) + g, dn/dt = -rate(v - U), at a fixed attitude of normal nd."""
+    pk = PacketModel.of(sc)
+    rho = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k).density_kg_m3
+    R = Rotation.align_vectors([nd], [[0.0, 1.0, 0.0]])[0].as_matrix()[None]
+
+    def rhs(t, y):
+        vr = (y[:3] - wind)[None]
+        f = pk.force(vr, R, np.array([y[3]]), rho)[0]
+        return [*(f / (y[3] * pk.mass) + [0.0, -G0, 0.0]), -pk.shed_rate(vr, np.atleast_2d(nd), rho)[0]]
+
+    sol = solve_ivp(rhs, (0.0, times[-1]), [*vel0, n0], t_eval=times, rtol=1e-9, atol=1e-9)
+    return sol.y[:3].T, sol.y[3]
+
+
+def shedding(wind, vel0, n0: int = 300, duration: float = 0.06, arch: str = "cpu",
+             threads: int | None = None) -> dict:
+    """A packet of n0 foils lying flat (normal up), at vel0 in a wind: the kernel's foil
+    count and velocity against ``packet_ode``."""
+    sc = load_scenario(None, [*BASE, f"chaff.count={n0}", "packets.enabled=true",
+                              f"atmosphere.wind_m_s=[{wind[0]}, {wind[1]}, {wind[2]}]"])
+    lay = layout(n0, None)
+    st = CloudState(pos=np.tile([0.0, 100.0, 0.0], (n0, 1)), vel=np.tile(vel0, (n0, 1)).astype(float),
+                    quat=np.tile([0.0, 0.0, 0.0, 1.0], (n0, 1)), omega=np.zeros((n0, 3)),
+                    grounded=np.zeros(n0, np.int32))
+    times, count, vel = [], [], []
+    with Simulation(sc, arch=arch, threads=threads, state=st, layout=lay) as sim:
+        steps = round(duration / sc.time.dt_s)
+        for _ in range(30):
+            sim.advance(steps // 30)
+            times.append(sim.time)
+            count.append(sim.packed())
+            vel.append(sim.state().vel[lay.leaders[0]])
+    v_ode, n_ode = packet_ode(sc, np.asarray(vel0, float), np.array([0.0, 1.0, 0.0]), n0,
+                              np.asarray(wind, float), np.array(times))
+    rel = np.linalg.norm(np.array(vel) - v_ode, axis=1) / np.linalg.norm(v_ode - wind, axis=1)
+    return {"wind_m_s": list(wind), "vel0_m_s": list(vel0), "n0": n0, "t_s": times, "count": count,
+            "count_ode": n_ode.tolist(), "max_count_diff": float(np.max(np.abs(np.array(count) - n_ode))),
+            "max_rel_vel_diff": float(np.max(rel))}
+
+
+def summary(rel: dict, wake: dict, shed: list[dict]) -> list[str]:
+    lines = ["| part | case | ours | published or derived | within |", "|---|---|---|---|---|"]
+    for name, r in rel.items():
+        for level, v in r["levels"].items():
+            ok = 1 / LIN_FACTOR <= v["ours_median_m"] / v["law_m"] <= LIN_FACTOR
+            spread = f"{v['ours_min_m']:.2f}-{v['ours_max_m']:.2f}"
+            lines.append(f"| foil relaxation to u/U = {level} | {name}, K = {r['K']:.3g} | "
+                         f"{v['ours_median_m']:.2f} m (median; {spread}) | "
+                         f"{v['law_m']:.2f} m (Lin et al. 2006, C = {LIN_C}) | "
+                         f"{'yes' if ok else 'no'} (factor {LIN_FACTOR}) |")
+    lines.append(f"| wake decay far behind | C_D A = {wake['drag_area_m2']} m^2 | "
+                 f"u_s ~ s^{wake['far_slope_u']:.3f}, "
+                 f"r_h ~ s^{wake['far_slope_r']:.3f} | s^-0.667, s^0.333 (Pope 2000) | "
+                 f"{'yes' if abs(wake['far_slope_u'] + 2 / 3) < 0.02 else 'no'} (0.02) |")
+    for s in shed:
+        ok = s["max_count_diff"] <= 1.0 and s["max_rel_vel_diff"] <= 2e-3
+        lines.append(f"| packet shedding | wind {s['wind_m_s']} m/s, start {s['vel0_m_s']} m/s | "
+                     f"{s['n0'] - s['count'][-1]} foils by {s['t_s'][-1]:.2f} s | "
+                     f"ODE: {s['n0'] - s['count_ode'][-1]:.1f}; count within "
+                     f"{s['max_count_diff']:.2f}, velocity within {100 * s['max_rel_vel_diff']:.2f} % | "
+                     f"{'yes' if ok else 'no'} (1 foil, 0.2 %) |")
+    return lines
+
+
+def plot(rel: dict, wake: dict, shed: list[dict], out: Path) -> None:
+    fig = Figure(figsize=(13, 4))
+    ax = fig.add_subplot(131)
+    for name, r in rel.items():
+        c = r["curve"]
+        line = ax.semilogx(c["k_x_star"], c["u_over_U"], label=f"{name} (K {r['K']:.2g}), median")[0]
+        kx = np.geomspace(1e-3, 30, 200)
+        ax.semilogx(kx, 1 - np.exp(-np.sqrt(2 * LIN_C * kx)), ":", color=line.get_color())
+    ax.set(xlabel="K x*", ylabel="u / U", title="foil relaxation (dotted: Lin et al. 2006)")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(132)
+    s = np.array(wake["s_m"])
+    ax.loglog(s, wake["u_s_over_U"], label="u_s / U")
+    ax.loglog(s, np.array(wake["half_width_m"]), label="r_h (m)")
+    ax.loglog(s, wake["u_s_over_U"][-1] * (s / s[-1]) ** (-2 / 3), ":", label="s^-2/3")
+    ax.loglog(s, wake["half_width_m"][-1] * (s / s[-1]) ** (1 / 3), ":", label="s^1/3")
+    ax.set(xlabel="s behind the carrier (m)", title=f"wake, C_D A {wake['drag_area_m2']} m^2")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(133)
+    for sh in shed:
+        t = np.array(sh["t_s"]) * 1e3
+        case = f"wind {sh['wind_m_s'][0]:.0f}, start {sh['vel0_m_s'][1]:.0f} m/s"
+        line = ax.plot(t, sh["count"], label=case)[0]
+        ax.plot(t, sh["count_ode"], ":", color=line.get_color())
+    ax.set(xlabel="t (ms)", ylabel="foils in the packet", title="shedding (dotted: the packet's ODE)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
+def run_parts(out: Path, arch: str = "cpu", threads: int | None = None, quiet: bool = False) -> list[str]:
+    """Every part's comparison: prints the summary, writes ``parts.json``, ``summary.md``
+    and ``parts.png`` into ``out``."""
+    out = check_output_dir(out)
+    rel = {name: relaxation(d, arch=arch, threads=threads) for name, d in FOILS.items()}
+    wake = wake_axis()
+    shed = [shedding((100.0, 0.0, 0.0), (0.0, 0.0, 0.0), arch=arch, threads=threads),
+            shedding((0.0, 0.0, 0.0), (0.0, -30.0, 0.0), arch=arch, threads=threads)]
+    lines = summary(rel, wake, shed)
+    out.mkdir(parents=True, exist_ok=True)
+    plot(rel, wake, shed, out / "parts.png")
+    data = {"relaxation": rel, "wake": wake, "shedding": shed}
+    (out / "parts.json").write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
+    (out / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    if not quiet:
+        print("\n".join(lines))
+    return lines
