@@ -202,7 +202,7 @@ def _files(root):
 
 def test_render_after_run_equals_render_during_run(tmp_path):
     cams = ("[{name: a, position_m: [-1, 1.5, 30], look_at_m: [4, 1.5, 0], resolution: [160, 128], "
-            "focal_length_m: 0.025, output: {preview_every: 5}}, "
+            "focal_length_m: 0.025, lead_in_s: 0.05, output: {preview_every: 5}}, "
             "{name: b, position_m: [1, 3, 20], look_at_m: [4, 1.5, 0], resolution: [96, 64], "
             "frame_rate_hz: 50, start_s: 0.02, psf: airy, "
             "detector: {fixed_pattern: {offset_rms_counts: 2.0}}, output: {colormap: ironbow}}]")
@@ -213,11 +213,16 @@ def test_render_after_run_equals_render_during_run(tmp_path):
     with h5py.File(run_dir / "snapshots.h5", "r") as f:  # snapshots also at frame times
         assert len(f["t"]) == 11
     index = (run_dir / "frames" / "a" / "frames.csv").read_text().splitlines()
-    assert index[0] == "frame,t,file,max,sum" and len(index) == 12
-    assert len((run_dir / "frames" / "b" / "frames.csv").read_text().splitlines()) == 1 + 5
+    assert index[0] == "frame,t,file,max,sum" and len(index) == 1 + 5 + 11  # 5 frames before launch
+    times = [float(row.split(",")[1]) for row in index[1:]]
+    assert np.allclose(times, np.arange(-5, 11) / 100.0)
+    assert index[6].startswith("5,0.0,frame_000005.png")  # the launch
+    # b: 0.1 s of lead-in before its start at 0.02 s: 4 frames before launch, then 0 to 0.1 s
+    b_index = (run_dir / "frames" / "b" / "frames.csv").read_text().splitlines()
+    assert [float(row.split(",")[1]) for row in b_index[1:]] == pytest.approx(np.arange(-4, 6) / 50.0)
     assert sorted(p.name for p in (run_dir / "frames" / "a" / "preview").iterdir()) == \
-        ["frame_000000.png", "frame_000005.png", "frame_000010.png"]
-    first = cv2.imread(str(run_dir / "frames" / "a" / "frame_000007.png"), cv2.IMREAD_UNCHANGED)
+        ["frame_000000.png", "frame_000005.png", "frame_000010.png", "frame_000015.png"]
+    first = cv2.imread(str(run_dir / "frames" / "a" / "frame_000012.png"), cv2.IMREAD_UNCHANGED)
     assert first.dtype == np.uint16 and first.shape == (128, 160)
     assert (run_dir / "frames" / "a" / "preview.mp4").stat().st_size > 0
     mkv = run_dir / "frames" / "a" / "counts.mkv"
@@ -226,11 +231,11 @@ def test_render_after_run_equals_render_during_run(tmp_path):
         frames = []
         while (got := cap.read())[0]:
             frames.append(got[1])
-        assert len(frames) == 11 and np.array_equal(frames[7], first)
+        assert len(frames) == 16 and np.array_equal(frames[12], first)
 
-    assert render_run(run_dir, out_dir=tmp_path / "again") == 16
+    assert render_run(run_dir, out_dir=tmp_path / "again") == 16 + 10
     during, after = _files(run_dir / "frames"), _files(tmp_path / "again" / "frames")
-    assert during.keys() == after.keys() and len(during) == (11 + 3 + 1) + (5 + 1 + 1)
+    assert during.keys() == after.keys() and len(during) == (16 + 4 + 1) + (10 + 1 + 1)
     assert all(during[k] == after[k] for k in during)
 
     assert main(["render", str(run_dir), "--camera", "b"]) == 0  # in place, one camera

@@ -204,12 +204,15 @@ class CameraFrames(Output):
     def __init__(self, run: Run):
         from taichi_chaff.render.renderer import Renderer
 
-        self.due, self.steps = run.frames, frozenset(run.frames)
+        self.due, self.steps = run.frames, frozenset(run.frames) | {0}
         self.renderer = Renderer(run.scenario, arch=run.arch, threads=run.threads)
         self.writer = self.renderer.frame_writer(run.out / "frames")
 
     def observe(self, step, t, state):
-        for i, counts in self.renderer.frames(state.pos, state.triad(), t, self.due[step]).items():
+        if step == 0:  # the frames before launch first, of the cloud still in the launcher
+            for i, t_pre, counts in self.renderer.pre_launch(state.pos, state.triad()):
+                self.writer.write(i, t_pre, counts)
+        for i, counts in self.renderer.frames(state.pos, state.triad(), t, self.due.get(step, [])).items():
             self.writer.write(i, t, counts)
 
     def close(self, interrupted):

@@ -36,6 +36,9 @@ def render_run(run_dir: str | Path, camera: str | None = None, arch: str = "cpu"
     count = 0
     try:
         with h5py.File(h5, "r") as f:
+            for i, t, counts in renderer.pre_launch(f["pos"][0], f["triad"][0], chosen):
+                writer.write(i, t, counts)
+                count += 1
             for row, t in enumerate(f["t"][:]):
                 cams = [i for i in due.get(int(round(t / sc.time.dt_s)), []) if i in chosen]
                 if cams:

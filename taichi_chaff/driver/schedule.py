@@ -24,7 +24,8 @@ def _whole_steps(value: float, dt: float, key: str) -> int:
 @dataclass(frozen=True)
 class Schedule:
     """``per``: steps between outputs; ``n_out``: outputs after t = 0; ``frames``: step ->
-    indices of the cameras that take a frame there (up to the last output)."""
+    indices of the cameras that take a frame there (up to the last output; the frames before
+    launch are not steps: ``Renderer.pre_launch``)."""
 
     per: int
     n_out: int
@@ -52,7 +53,8 @@ def schedule(sc: Scenario) -> Schedule:
         every = _whole_steps(1.0 / cam.frame_rate_hz, sc.time.dt_s, f"cameras.{i}.frame_rate_hz")
         if every < 1:
             raise ConfigError(f"cameras.{i}.frame_rate_hz: the frame interval is shorter than time.dt_s")
-        first = _whole_steps(cam.start_s, sc.time.dt_s, f"cameras.{i}.start_s")
-        for step in range(first, per * n_out + 1, every):
-            frames.setdefault(step, []).append(i)
+        first = _whole_steps(cam.start_s, sc.time.dt_s, f"cameras.{i}.start_s") - cam.lead_in_frames * every
+        for step in range(first, per * n_out + 1, every):  # from launch; earlier: Renderer.pre_launch
+            if step >= 0:
+                frames.setdefault(step, []).append(i)
     return Schedule(per, n_out, frames)

@@ -245,7 +245,8 @@ class Renderer(Radiometry):
     def frames(self, pos: np.ndarray, triad: np.ndarray, t: float,
                cameras: list[int] | None = None) -> dict[int, np.ndarray]:
         """uint16 counts (height, width) per camera index at time t. The views are not
-        checked here (``check_views``): chaffs behind a camera are simply not drawn."""
+        checked here (``check_views``): chaffs behind a camera are simply not drawn. Before
+        launch (t < 0) the chaffs are in the launcher's tube and not drawn."""
         pos = np.ascontiguousarray(pos, dtype=self.rt.np_float)
         axes = np.ascontiguousarray(triad, dtype=self.rt.np_float)
         temp = burn_temperature(t, self.burn, self.air_k)
@@ -254,7 +255,7 @@ class Renderer(Radiometry):
         for i in self.cams if cameras is None else cameras:
             c, slot = self.cams[i], self.slot[i]
             excess, depth = self.excess(i, pos, temp)
-            excess = excess.astype(self.rt.np_float)
+            excess = excess.astype(self.rt.np_float) * (t >= 0)
             order = np.argsort(depth, kind="stable").astype(np.int32) if occlude else self.identity
             self.drawn += 1
             self.stack.rasterize(pos, axes, excess, order, slot, self.drawn, occlude)
@@ -262,6 +263,15 @@ class Renderer(Radiometry):
             self.stack.spread_psf(slot, self.drawn)
             out[i] = self._detect(i, c.cam.frame_index(t), occlude, c.noise)
         return out
+
+    def pre_launch(self, pos: np.ndarray, triad: np.ndarray, cameras: list[int] | None = None):
+        """(camera index, t, counts) of each camera's frames before launch, in order, of
+        the cloud at launch (``pos``, ``triad``)."""
+        for i in self.cams if cameras is None else cameras:
+            cam = self.cams[i].cam
+            for k in cam.pre_launch_frames():
+                t = cam.frame_time(k)
+                yield i, t, self.frames(pos, triad, t, [i])[i]
 
     def excess_image(self, index: int) -> np.ndarray:
         """Signal of the last frame of a camera before the detector: excess apparent

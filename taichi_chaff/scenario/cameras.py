@@ -86,6 +86,9 @@ class Camera(Strict):
     band_um: tuple[float, float] = (3.7, 4.8)
     frame_rate_hz: Annotated[float, Field(gt=0, le=1e5)] = 100.0
     start_s: NonNeg = 0.0
+    # frames before start_s (a whole number of frame intervals); those before launch show the
+    # scene before it, the background a footage reader takes from the frames before launch
+    lead_in_s: Annotated[float, Field(ge=0, le=100)] = 0.1
     f_number: Annotated[float, Field(gt=0, le=100)] = 2.0
     psf: Literal["gaussian", "airy", "none"] = "gaussian"
     psf_sigma_px: Annotated[float, Field(gt=0, le=50)] | None = None  # None: diffraction-equivalent
@@ -118,9 +121,30 @@ class Camera(Strict):
             raise ValueError("up must not be parallel to the viewing direction")
         return self
 
+    @model_validator(mode="after")
+    def _lead_in(self):
+        n = self.lead_in_s * self.frame_rate_hz
+        if abs(n - round(n)) > 1e-6 * max(n, 1.0):
+            raise ValueError(f"lead_in_s must be a whole number of frame intervals (1/frame_rate_hz "
+                             f"= {1.0 / self.frame_rate_hz:g} s)")
+        return self
+
+    @property
+    def lead_in_frames(self) -> int:
+        """Frames taken before start_s."""
+        return int(round(self.lead_in_s * self.frame_rate_hz))
+
+    def frame_time(self, k: int) -> float:
+        """Time of frame k: start_s + (k - lead_in_frames) / frame_rate_hz (negative before launch)."""
+        return self.start_s + (k - self.lead_in_frames) / self.frame_rate_hz
+
     def frame_index(self, t: float) -> int:
-        """Index k of the frame at time t = start_s + k / frame_rate_hz."""
-        return int(round((t - self.start_s) * self.frame_rate_hz))
+        """Index k of the frame at time t (``frame_time``)."""
+        return int(round((t - self.start_s) * self.frame_rate_hz)) + self.lead_in_frames
+
+    def pre_launch_frames(self) -> range:
+        """Indices of the frames before launch (t < 0): the first ones of the lead-in."""
+        return range(sum(1 for k in range(self.lead_in_frames) if self.frame_time(k) < -1e-12))
 
 
 class Burn(Strict):
