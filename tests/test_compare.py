@@ -6,7 +6,6 @@ every bad input an exit-2 one-liner."""
 from __future__ import annotations
 
 import csv
-import shutil
 
 import cv2
 import numpy as np
@@ -258,37 +257,29 @@ def test_8_bit_video_warns_in_one_line(footage, tmp_path, capsys):
     assert err.startswith("taichi-chaff: warning:") and "8-bit video" in err and "\n" not in err
 
 
-# The round trip: the sled scenario's own imager frames, after copies of the first frame
-# as background, measured at the defaults against the foils' positions.
-COPIES = 5
+# The shipped imagers' frames, their lead-in before launch as background, measured with the
+# camera file written with them, at the defaults, against the foils' positions.
 ROUND_TRIP_FROM_S = 0.1
-
-
-def sled_footage(run_dir, cam: str, root):
-    """A folder of COPIES copies of the camera's first frame, then all its frames."""
-    src, dst = run_dir / "frames" / cam, root / cam
-    dst.mkdir()
-    for k in range(COPIES):  # "bg_" sorts before "frame_"
-        shutil.copy(src / "frame_000000.png", dst / f"bg_{k}.png")
-    for p in src.glob("frame_*.png"):
-        (dst / p.name).symlink_to(p)
-    return dst
 
 
 def round_trip(run_dir, root) -> dict[str, np.ndarray]:
     """Per shipped imager: relative errors (x_len, y_len, x_p98, y_p98) of compare at its
-    defaults against the detectable foils' positions, per frame from ROUND_TRIP_FROM_S."""
+    defaults, the launch found in the frames (``launch_frame: auto``), against the
+    detectable foils' positions, per frame from ROUND_TRIP_FROM_S."""
     out = {}
     for index, cam in enumerate(load_scenario(run_dir / "config.yaml").cameras):
+        folder = run_dir / "frames" / cam.name
+        written = yaml.safe_load((folder / "camera.yaml").read_text())
+        launch = written.pop("launch_frame")
+        assert launch == round(cam.lead_in_s * cam.frame_rate_hz)
         camera = root / f"{cam.name}.yaml"
-        camera.write_text(yaml.safe_dump(dict(range_m=500.0, focal_length_m=cam.focal_length_m,
-                                              pixel_pitch_m=15e-6, frame_rate_hz=cam.frame_rate_hz)))
-        folder, out_dir = sled_footage(run_dir, cam.name, root), root / f"{cam.name}_out"
+        camera.write_text(yaml.safe_dump(written))  # launch_frame: auto
+        out_dir = root / f"{cam.name}_out"
         assert main(["compare", str(folder), "--camera", str(camera), "-o", str(out_dir)]) == 0
         rows = read_csv(out_dir / "compare.csv")
-        assert COPIES < rows[0]["frame"] <= COPIES + 3  # as the foils ignite (about 0.02 s)
-        rows = [r for r in rows if (r["frame"] - COPIES) / cam.frame_rate_hz >= ROUND_TRIP_FROM_S]
-        times = [(r["frame"] - COPIES) / cam.frame_rate_hz for r in rows]
+        assert launch <= rows[0]["frame"] <= launch + 3  # the launch, or as the foils ignite
+        rows = [r for r in rows if (r["frame"] - launch) / cam.frame_rate_hz >= ROUND_TRIP_FROM_S]
+        times = [(r["frame"] - launch) / cam.frame_rate_hz for r in rows]
         truth = run_extents(run_dir, index, load_camera(camera), times, [r["level"] for r in rows])
         out[cam.name] = np.array([[r[c] / p[c] - 1 for c in ("x_len", "y_len", "x_p98", "y_p98")]
                                   for r, p in zip(rows, truth)])
@@ -307,14 +298,15 @@ def test_round_trip_through_the_sled_imagers(tmp_path):
             "interference.enabled=false"]
     run(None, out_dir=tmp_path / "run", overrides=over, plots=False)
     check_round_trip(round_trip(tmp_path / "run", tmp_path))
-    # --run on the sparse cloud: the run against imager_1's frames of itself
-    camera = yaml.safe_load((tmp_path / "imager_1.yaml").read_text())
-    (tmp_path / "aligned.yaml").write_text(yaml.safe_dump(dict(camera, launch_frame=COPIES)))
-    args = ["compare", str(tmp_path / "imager_1"), "--camera", str(tmp_path / "aligned.yaml"), "--run",
+    # --run on the sparse cloud: the run against imager_2's frames of itself, through the
+    # camera file written with them and nothing else
+    frames = tmp_path / "run" / "frames" / "imager_2"
+    args = ["compare", str(frames), "--camera", str(frames / "camera.yaml"), "--run",
             str(tmp_path / "run"), "-o", str(tmp_path / "against")]
     assert main(args) == 0
     rows = [r for r in read_csv(tmp_path / "against" / "compare.csv") if r["t"] >= ROUND_TRIP_FROM_S]
     assert np.median([r["iou"] for r in rows]) > 0.9 and min(r["ncc_density"] for r in rows) > 0.95
+    assert min(r["ncc"] for r in rows) > 0.95
     for k in ("x_len", "y_len", "x_p98", "y_p98"):
         assert np.median([abs(r[f"sim_{k}"] / r[k] - 1) for r in rows]) < 0.02, k
         assert np.median([abs(r[f"sim_{k}"] / r[f"pos_{k}"] - 1) for r in rows]) < 0.05, k

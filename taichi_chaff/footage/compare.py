@@ -357,7 +357,7 @@ def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare"
             row.update({c: np.nan for c in SIM_COLUMNS})
         outlines = [(cut.mask, (255, 255, 0))]
         if j in sim:
-            sim_cut = sim_seg.segment(sim[j], j, exclude=cut.excluded)
+            sim_cut = sim_seg.segment(sim[j], j, exclude=cut.excluded, mask_px=cut.mask_px)
             row.update(against_run(cut, sim_cut, run, j, valid, spec))
             outlines.append((sim_cut.mask, (255, 0, 255)))
         rows.append(row)

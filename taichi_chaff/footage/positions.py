@@ -16,20 +16,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from taichi_chaff.footage.readers import CameraSpec
+from taichi_chaff.render.camera_file import image_points
 
 if TYPE_CHECKING:
-    from taichi_chaff.render.renderer import Radiometry, Sight
-
-
-def image_points(sight: Sight, pos: np.ndarray) -> np.ndarray:
-    """(u, v) of each position in front of a camera through the renderer's pinhole
-    (docs/rendering.md, "Geometry")."""
-    d = pos - sight.eye
-    depth = d @ sight.fwd
-    z = np.where(depth > 0, depth, 1.0)
-    w, h = sight.cam.resolution
-    return np.stack([0.5 * w + sight.focal_px * (d @ sight.right) / z,
-                     0.5 * h + sight.focal_px * (d @ sight.down) / z], axis=1)
+    from taichi_chaff.render.renderer import Radiometry
 
 
 def weighted_span(s: np.ndarray, w: np.ndarray, lo: float = 0.01, hi: float = 0.99) -> float:

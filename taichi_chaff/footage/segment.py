@@ -205,9 +205,11 @@ class Segmenter:
             return 1.0
         return max(1.0, MASK_SPACINGS * float(np.median(cKDTree(peaks).query(peaks, k=2)[0][:, 1])))
 
-    def segment(self, frame: np.ndarray, j: int, exclude: np.ndarray | None = None) -> Cut:
+    def segment(self, frame: np.ndarray, j: int, exclude: np.ndarray | None = None,
+                mask_px: float | None = None) -> Cut:
         """The cloud in frame j; ``exclude`` adds pixels to ignore (another segmenter's
-        carrier, when the same camera's rendering is measured)."""
+        carrier, when the same camera's rendering is measured); ``mask_px`` replaces the
+        mask radius (another frame's, so that two masks are closed alike)."""
         resid = (frame - self.background).astype(np.float32)
         excluded = self.exclusion(j, resid)
         if exclude is not None:
@@ -219,7 +221,7 @@ class Segmenter:
         pixels = above & ((resid >= self.seg.edge * local) | top)
         n, _, _, centroids = cv2.connectedComponentsWithStats(top.astype(np.uint8), connectivity=8)
         peaks = centroids[1:] + 0.5  # pixel centres; one detection per plateau
-        r = self.mask_radius(peaks)
+        r = self.mask_radius(peaks) if mask_px is None else mask_px
         mask = close_mask(pixels, r) & region
         return Cut(resid=resid, above=above, pixels=pixels, peaks=peaks, mask=mask, mask_px=r,
                    excluded=excluded, noise=noise, level=self.k * noise * self.per_count)

@@ -15,31 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from taichi_chaff.errors import ConfigError
 from taichi_chaff.footage.compare import BACKGROUND_RENDERS, hidden_background, measure
-from taichi_chaff.footage.positions import image_points, position_extents
+from taichi_chaff.footage.positions import position_extents
 from taichi_chaff.footage.readers import CameraSpec, valid_region
 from taichi_chaff.footage.segment import Segmenter
+from taichi_chaff.render.camera_file import geometry
 
 MEASURES = ("x_len", "y_len", "x_p98", "y_p98")  # of compare.measure and position_extents
 
 
 def camera_spec(sc, sight) -> CameraSpec:
     """The footage's description of camera ``sight`` (a ``render.renderer.Sight``) of
-    scenario ``sc``: metres at the launch point's depth along the view axis, the track's
-    +x along the carrier's direction in the image, the origin at the launch point."""
-    i, cam = sight.index, sight.cam
-    launch = np.asarray(sc.launcher.position_m, float)
-    depth = float((launch - sight.eye) @ sight.fwd)
-    if depth <= 0:
-        raise ConfigError(f"cameras.{i}.look_at_m: the launch point lies behind the camera, so "
-                          "its frames cannot be measured in metres at the track")
-    d = np.asarray(sc.carrier.direction, float)
-    along = float(np.degrees(np.arctan2(-(d @ sight.down), d @ sight.right)))  # CameraSpec.axes
-    u, v = image_points(sight, launch[None])[0]
-    return CameraSpec(range_m=depth, focal_length_m=cam.focal_length_m, pixel_pitch_m=cam.pixel_pitch_m,
-                      frame_rate_hz=cam.frame_rate_hz, track_direction_deg=along,
-                      launch_px=(float(u), float(v)))
+    scenario ``sc`` (``render.camera_file.geometry``)."""
+    return CameraSpec(**geometry(sc, sight))
 
 
 class CameraMeter:

@@ -18,6 +18,7 @@ from taichi_chaff import runtime
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.kernels.render import FIXED, NEAR_M, NORMAL_BITS, FrameStack, camera_types
 from taichi_chaff.physics.atmosphere import isa
+from taichi_chaff.render import camera_file
 from taichi_chaff.render.frames import FrameWriter
 from taichi_chaff.render.radiometry import (
     DETECTION_K_SIGMA,
@@ -231,9 +232,14 @@ class Renderer(Radiometry):
         return int(np.clip(np.rint(c.adc.offset + c.adc.gain * c.background.min()), 0, c.adc.full))
 
     def frame_writer(self, root: str | Path) -> FrameWriter:
-        """A writer of this renderer's cameras' frames into ``root``."""
-        return FrameWriter(root, {i: c.cam for i, c in self.cams.items()},
-                           {i: self.floor_counts(i) for i in self.cams})
+        """A writer of this renderer's cameras' frames into ``root``, each camera's folder
+        with its ``camera.yaml`` (``camera_file``)."""
+        writer = FrameWriter(root, {i: c.cam for i, c in self.cams.items()},
+                             {i: self.floor_counts(i) for i in self.cams})
+        for c in self.cams.values():
+            if (desc := camera_file.description(self.scenario, c)) is not None:
+                camera_file.write(Path(root) / c.cam.name, desc)
+        return writer
 
     def _detect(self, index: int, frame: int, occlude: bool, noise: bool) -> np.ndarray:
         c = self.cams[index]
