@@ -241,3 +241,45 @@ def test_render_after_run_equals_render_during_run(tmp_path):
     assert main(["render", str(run_dir), "--camera", "b"]) == 0  # in place, one camera
     assert _files(run_dir / "frames") == during
     assert main(["render", str(run_dir), "--camera", "nope"]) == 2
+
+
+CARRIER_CAM = ("cameras=[{position_m: [0, 1.5, 500], look_at_m: [0, 1.5, 0], resolution: [320, 64], "
+               "psf: none, detector: {netd_k: 0, gain_counts_per_w_m2_sr: 1}}]")
+
+
+def test_recovery_temperature_of_a_carrier_in_flight():
+    from taichi_chaff.render.carrier import recovery_temperature
+
+    # T (1 + Pr^(1/3) (gamma - 1)/2 M^2): 288.15 K at Mach 0.7, Pr 0.71: 313.3 K
+    assert recovery_temperature(288.15, 0.7) == pytest.approx(313.3, abs=0.05)
+    assert recovery_temperature(250.0, 0.0) == 250.0
+
+
+def test_carrier_signal_is_its_quads_radiance_times_area_and_it_moves_with_the_carrier():
+    sc = load_scenario(None, ["chaff.count=1", "carrier.speed_m_s=200", "carrier.mach=null",
+                              "carrier.signature={enabled: true, body_temperature_k: 400, "
+                              "plume_segments: 4}", CARRIER_CAM, *CLEAN])
+    sig, r = sc.carrier.signature, Renderer(sc)
+    pos, triad = np.array([[0.0, 1.5, 0.0]]), FACE_ON[None]
+    px2_per_m2 = (FOCAL / (PITCH * 500.0)) ** 2  # pixels per m^2 at the carrier's range
+    band = (3.7, 4.8)
+    s = (np.arange(4) + 0.5) / 4 * sig.plume_length_m
+    width = sig.plume_diameter_m * (1 + (sig.plume_spread - 1) * s / sig.plume_length_m)
+    temp = 288.15 + (sig.plume_temperature_k - 288.15) * np.exp(-s / sig.plume_decay_m)
+    plume = sig.plume_emissivity * rad.inband_radiance(temp, band) * width * sig.plume_length_m / 4
+    body = sig.body_emissivity * rad.inband_radiance(400.0, band) * sig.body_length_m * sig.body_diameter_m
+    centres = []
+    for t in (-0.05, -0.04, 0.02):  # foils in the launcher before launch; the carrier moves on
+        r.frames(pos, triad, t)
+        img = r.excess_image(0)
+        if t < 0:
+            assert img.sum() == pytest.approx((body + plume.sum()) * px2_per_m2, rel=0.01)
+        v, u = np.nonzero(img > 0.5 * img.max())  # the hot plume
+        centres.append(u.mean())
+    metres_per_px = 500.0 * PITCH / FOCAL
+    assert (centres[1] - centres[0]) * metres_per_px == pytest.approx(200 * 0.01, rel=0.02)
+    assert (centres[2] - centres[0]) * metres_per_px == pytest.approx(200 * 0.07, rel=0.02)
+    off = load_scenario(sc, ["carrier.signature.enabled=false"])
+    r_off = Renderer(off)
+    r_off.frames(pos, triad, -0.05)
+    assert r_off.excess_image(0).sum() == 0.0

@@ -16,6 +16,8 @@ atmosphere:
 carrier:
   mach: 0.7
   direction: [1.0, 0.0, 0.0]
+  # its body and exhaust plume in the rendered frames (docs/rendering.md, "The carrier")
+  signature: {enabled: true, preset: sled}
 launcher:
   position_m: [0.0, 1.5, 0.0]
   direction: [0.0, 1.0, 0.0]

@@ -142,6 +142,7 @@ def render_run(run_dir: Path, spec: CameraSpec, shape: tuple[int, int], launch: 
 
     data = load_scenario(run_dir / "config.yaml").model_dump()
     data["cameras"] = [camera_for(spec, shape, data["launcher"]["position_m"])]
+    data["carrier"]["signature"]["enabled"] = False  # the foils only: the footage's carrier is excluded
     sc = load_scenario(data)
     r = Renderer(sc, arch)
     fps, frames, states = spec.frame_rate_hz, {}, {}

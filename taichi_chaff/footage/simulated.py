@@ -59,9 +59,10 @@ def image_extents(sc, times: np.ndarray, snapshots: list, cameras_at: list[list[
     the cloud states there; ``cameras_at``: the indices of the cameras that take a frame
     at each); NaN where a camera takes none."""
     from taichi_chaff.render.renderer import Renderer, check_views
+    from taichi_chaff.scenario.load import load_scenario
 
     check_views(sc, snapshots[0].pos)
-    renderer = Renderer(sc, arch, threads)
+    renderer = Renderer(load_scenario(sc, ["carrier.signature.enabled=false"]), arch, threads)  # foils only
     triad0 = snapshots[0].triad()
     meters = {i: CameraMeter(renderer, i, triad0) for i in range(len(sc.cameras))}
     table = {f"{kind}_{cam.name}_{k}": np.full(len(times), np.nan)

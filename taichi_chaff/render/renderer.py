@@ -19,6 +19,7 @@ from taichi_chaff.errors import ConfigError
 from taichi_chaff.kernels.render import FIXED, NEAR_M, NORMAL_BITS, FrameStack, camera_types
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.render import camera_file
+from taichi_chaff.render.carrier import CarrierSignature
 from taichi_chaff.render.frames import FrameWriter
 from taichi_chaff.render.radiometry import (
     DETECTION_K_SIGMA,
@@ -211,7 +212,6 @@ class Renderer(Radiometry):
         rt.lend(self)
         check_cameras(sc)
         super().__init__(sc, cameras, partial(_Camera, rt))
-        self.identity = np.arange(sc.chaff.count, dtype=np.int32)
         self.seed = (sc.seed & 0xFFFFFFFF, sc.seed >> 32)
         self.slot = {i: k for k, i in enumerate(self.cams)}  # index in the device stack
         cams = list(self.cams.values())
@@ -219,6 +219,7 @@ class Renderer(Radiometry):
         self.stack = FrameStack(rt, [c.cam.resolution for c in cams], [c.psf for c in cams],
                                 quantiles, [c.view for c in cams], [c.adc for c in cams],
                                 [c.background for c in cams])
+        self.carrier = CarrierSignature(sc, self.air_k) if sc.carrier.signature.enabled else None
         self.drawn = 0  # frames drawn so far: the stamp of the tiles drawn in a frame
         for i, c in self.cams.items():
             if c.fixed:
@@ -261,14 +262,29 @@ class Renderer(Radiometry):
         for i in self.cams if cameras is None else cameras:
             c, slot = self.cams[i], self.slot[i]
             excess, depth = self.excess(i, pos, temp)
-            excess = excess.astype(self.rt.np_float) * (t >= 0)
-            order = np.argsort(depth, kind="stable").astype(np.int32) if occlude else self.identity
+            excess = excess * (t >= 0)
+            p, a = pos, axes
+            if self.carrier is not None:
+                p, a, excess, depth = self.with_carrier(c, t, pos, axes, excess, depth)
+            order = (np.argsort(depth, kind="stable").astype(np.int32) if occlude
+                     else np.arange(len(p), dtype=np.int32))
             self.drawn += 1
-            self.stack.rasterize(pos, axes, excess, order, slot, self.drawn, occlude)
+            self.stack.rasterize(p, a, excess.astype(self.rt.np_float), order, slot, self.drawn, occlude)
             self.stack.activate(slot, self.drawn)
             self.stack.spread_psf(slot, self.drawn)
             out[i] = self._detect(i, c.cam.frame_index(t), occlude, c.noise)
         return out
+
+    def with_carrier(self, c: Sight, t: float, pos, axes, excess, depth):
+        """The chaffs' arrays with the carrier's quads as camera ``c`` sees them at time t
+        appended (``carrier.CarrierSignature``)."""
+        chaff = self.scenario.chaff
+        cpos, caxes = self.carrier.quads(c.eye, t, chaff.side_a_m, chaff.side_b_m)
+        emission = self.carrier.emissivity * c.lookup(self.carrier.temperature)
+        cex, cdepth = c.excess(cpos, emission)
+        f = self.rt.np_float
+        return (np.concatenate([pos, cpos.astype(f)]), np.concatenate([axes, caxes.astype(f)]),
+                np.concatenate([excess, cex]), np.concatenate([depth, cdepth]))
 
     def pre_launch(self, pos: np.ndarray, triad: np.ndarray, cameras: list[int] | None = None):
         """(camera index, t, counts) of each camera's frames before launch, in order, of

@@ -15,6 +15,7 @@ from pydantic import Field, field_validator, model_validator
 from taichi_chaff.scenario.base import Strict as _Strict
 from taichi_chaff.scenario.base import unit as _unit
 from taichi_chaff.scenario.cameras import Burn, Camera, Scene
+from taichi_chaff.scenario.signature import CarrierSignature
 from taichi_chaff.scenario.uncertainty import Uncertainty
 
 Vec3 = tuple[float, float, float]
@@ -44,6 +45,7 @@ class Carrier(_Strict):
     mach: Annotated[float, Field(ge=0, le=3)] | None = None
     speed_m_s: Annotated[float, Field(ge=0, le=1500)] | None = None
     direction: Vec3 = (1.0, 0.0, 0.0)
+    signature: CarrierSignature = CarrierSignature()  # in the rendered frames
 
     @field_validator("direction")
     @classmethod
