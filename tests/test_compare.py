@@ -101,7 +101,9 @@ def test_extents_recovered_from_degraded_footage(footage, tmp_path, source):
         assert abs(row["x_c"]) <= M_PER_PX and row["y_c"] > 0  # centred, drifting up
     assert {p.name for p in (tmp_path / "o").iterdir()} == \
         {"compare.csv", "extents.png", "montage.png", "report.md"}
-    assert "tracked at 8 px/frame" in (tmp_path / "o" / "report.md").read_text()
+    assert "tracked from 8 px/frame before launch, excluded; lost in 0 frames" in \
+        (tmp_path / "o" / "report.md").read_text()
+    assert all(r["carrier_tracked"] == 1 for r in rows)
 
 
 def test_launch_detected(footage, tmp_path):
@@ -207,7 +209,7 @@ def test_sparse_cloud_of_point_like_foils(tmp_path):
     errors = np.abs(np.reshape(errors, (-1, 4)))
     assert np.all(np.median(errors, axis=0) < 0.05), np.median(errors, axis=0)
     assert rows[-1]["x_len"] > 70 and rows[-1]["detections"] > 300
-    assert "tracked at 15 px/frame" in (tmp_path / "o" / "report.md").read_text()
+    assert "tracked from 15 px/frame" in (tmp_path / "o" / "report.md").read_text()
 
 
 def test_noise_sigma_from_ten_background_frames():

@@ -29,9 +29,9 @@ if TYPE_CHECKING:
     from taichi_chaff.render.renderer import Renderer
 
 COLUMNS = ("t", "frame", "x_len", "y_len", "x_p98", "y_p98", "x_c", "y_c", "area_m2", "signal",
-           "detections", "level", "intensity_w_sr")
+           "detections", "level", "intensity_w_sr", "carrier_tracked")
 POS_COLUMNS = ("pos_x_len", "pos_y_len", "pos_x_p98", "pos_y_p98", "pos_foils", "pos_intensity_w_sr")
-SIM_COLUMNS = tuple(f"sim_{c}" for c in COLUMNS[2:]) + POS_COLUMNS + ("iou", "ncc", "ncc_density")
+SIM_COLUMNS = tuple(f"sim_{c}" for c in COLUMNS[2:-1]) + POS_COLUMNS + ("iou", "ncc", "ncc_density")
 BACKGROUND_RENDERS = 4  # frames rendered with every chaff hidden: the run's background
 MONTAGE_FRAMES = 8
 STRETCH = (1.0, 99.9)  # percentiles of each montage tile shown as black and white
@@ -45,7 +45,16 @@ def measure(cut: Cut, spec: CameraSpec) -> dict[str, float]:
     span and the centroid of their signal; the mask's area (m^2), the summed signal over
     the detections' footprints (counts x pixels), the number of detections and the
     detection level (counts); with the camera's gain, the excess radiant intensity (W/sr)
-    of the mask and the detections' footprints (docs/rendering.md, "Radiant intensity")."""
+    of the mask and the detections' footprints (docs/rendering.md, "Radiant intensity");
+    ``carrier_tracked`` (1, 0, NaN without a carrier). A frame where the carrier's track is
+    lost is not measured: every measure NaN."""
+    out = _measure(cut, spec)
+    if cut.carrier_tracked == 0:
+        out = {k: np.nan for k in out}
+    return dict(out, carrier_tracked=cut.carrier_tracked)
+
+
+def _measure(cut: Cut, spec: CameraSpec) -> dict[str, float]:
     m = spec.metres_per_px
     rows, cols = np.nonzero(cut.pixels)
     out = dict(area_m2=np.count_nonzero(cut.mask) * m * m, signal=float(cut.resid[cut.above].sum()),
@@ -178,7 +187,7 @@ def against_run(cut: Cut, sim_cut: Cut, run: RunFrames, j: int, valid: np.ndarra
     pos = position_extents(run.renderer, 0, spec, *run.states[j], sim_cut.level, region)
     pos["intensity_w_sr"] = run.renderer.intensity(0, *run.states[j]).row(run.states[j][2])["intensity_w_sr"]
     scale = cut.mask_px
-    return dict({f"sim_{k}": v for k, v in measure(sim_cut, spec).items()},
+    return dict({f"sim_{k}": v for k, v in _measure(sim_cut, spec).items()},
                 **{f"pos_{k}": v for k, v in pos.items()},
                 iou=iou(cut.mask, sim_cut.mask), ncc=ncc(cut.resid * region, sim_cut.resid * region),
                 ncc_density=ncc(density(cut, scale), density(sim_cut, scale)))
@@ -279,15 +288,16 @@ def _report(rows, spec, seg, launch, auto, footage, run_dir) -> str:
         f"{seg.k:.3g} sigma of each frame's filtered residual, which a one-pixel source "
         f"of {np.median([r['level'] for r in rows]):.3g} counts reaches (median over the frames)",
         "- carrier: " + ("not tracked" if car is None else
-                         f"tracked at {np.hypot(*car.vel):.3g} px/frame, excluded"),
+                         f"tracked from {np.hypot(*car.vel):.3g} px/frame before launch, excluded; "
+                         f"lost in {sum(r['carrier_tracked'] == 0 for r in rows)} frames (not measured)"),
         f"- at t = {last['t']:.3f} s: envelope X {_fmt(last['x_len'])} m, Y {_fmt(last['y_len'])} m; "
         f"1-99 % X {_fmt(last['x_p98'])} m, Y {_fmt(last['y_p98'])} m; "
         f"{last['detections']:.0f} detections; mask area {_fmt(last['area_m2'])} m^2",
-        f"- largest envelope: X {_fmt(max(r['x_len'] for r in rows))} m, "
-        f"Y {_fmt(max(r['y_len'] for r in rows))} m", "",
+        f"- largest envelope: X {_fmt(np.nanmax([r['x_len'] for r in rows]))} m, "
+        f"Y {_fmt(np.nanmax([r['y_len'] for r in rows]))} m", "",
     ]
     if spec.gain_counts_per_w_m2_sr is not None:
-        peak = max(rows, key=lambda r: r["intensity_w_sr"])
+        peak = max(rows, key=lambda r: np.nan_to_num(r["intensity_w_sr"], nan=-np.inf))
         lines.insert(-1, f"- excess radiant intensity: {_fmt(peak['intensity_w_sr'])} W/sr at most "
                          f"(t = {peak['t']:.3f} s), {_fmt(last['intensity_w_sr'])} W/sr at the end; "
                          "the run's from its foils in `compare.csv` (`pos_intensity_w_sr`)")

@@ -33,6 +33,12 @@ SIGMA_FLOOR = 0.5
 FALSE_ALARMS = 1e-3
 MASK_SPACINGS = 3.0  # auto mask radius: this many median nearest-detection distances
 MIN_REACH_PX = 2  # least radius of the local peak a cloud pixel is held against (blob edges)
+# Carrier track: the least normalised cross-correlation of its template that counts as a
+# sighting, the gain of the velocity update (an alpha-beta tracker with alpha = 1), and the
+# least search radius around the prediction, px.
+MATCH_MIN = 0.5
+VELOCITY_GAIN = 0.5
+GATE_PX = 3
 
 
 class Segment(Strict):
@@ -82,6 +88,7 @@ class Cut:
     mask: np.ndarray  # ``pixels`` closed with a disc of radius ``mask_px``: the cloud's outline
     mask_px: float
     excluded: np.ndarray  # carrier and other pixels not measured
+    carrier_tracked: float  # 1: carrier found (or predicted outside the frame), 0: lost, NaN: none
     noise: float  # sigma of the filtered residual: the threshold is k_sigma times it
     level: float  # detection level: peak counts of a one-pixel point source at the threshold
 
@@ -96,7 +103,89 @@ class Carrier:
     p0: np.ndarray  # position at frame 0 ...
     vel: np.ndarray  # ... and velocity, px per frame
     peak: float  # peak residual, counts
-    half: int  # half the blob's bounding box: the search window around the prediction
+    half: int  # half the blob's bounding box
+    template: np.ndarray  # float32 residual of the brightest sighting over the blob's box
+    anchor: np.ndarray  # (u, v) of c0 in the template
+
+
+class Track:
+    """The carrier followed frame by frame from its pre-launch line: each frame's
+    prediction (last position plus velocity) is searched, within the gate, for the
+    template's best normalised cross-correlation (``cv2.TM_CCOEFF_NORMED``); a match of at
+    least MATCH_MIN is a sighting, which sets the position and corrects the velocity by
+    VELOCITY_GAIN of the miss (so a changing image speed is followed); without one the
+    carrier is lost there and coasts on its velocity. Frames are visited in order."""
+
+    def __init__(self, carrier: Carrier, last_frame: int, shape: tuple[int, int]):
+        self.c, self.shape = carrier, shape
+        self.j, self.p, self.v = last_frame, carrier.p0 + carrier.vel * last_frame, carrier.vel.copy()
+        self.misses = 0
+        self.seen: dict[int, tuple[np.ndarray, float]] = {}
+
+    def _match(self, resid: np.ndarray, pred: np.ndarray, gate: float) -> np.ndarray | None:
+        th, tw = self.c.template.shape
+        g = int(np.ceil(gate))
+        pad = cv2.copyMakeBorder(resid.astype(np.float32), th + g, th + g, tw + g, tw + g,
+                                 cv2.BORDER_CONSTANT, value=0.0)
+        x0 = int(round(pred[0] - self.c.anchor[0])) + tw  # template origin at the prediction, padded
+        y0 = int(round(pred[1] - self.c.anchor[1])) + th
+        if not (0 <= x0 <= pad.shape[1] - tw - 2 * g and 0 <= y0 <= pad.shape[0] - th - 2 * g):
+            return None
+        win = pad[y0:y0 + th + 2 * g, x0:x0 + tw + 2 * g]
+        if win.std() == 0:
+            return None
+        score = cv2.matchTemplate(win, self.c.template, cv2.TM_CCOEFF_NORMED)
+        _, best, _, (bx, by) = cv2.minMaxLoc(score)
+        if not best >= MATCH_MIN:
+            return None
+        origin = np.array([x0 + bx - tw - g + _vertex(score[by, max(bx - 1, 0):bx + 2], bx),
+                           y0 + by - th - g + _vertex(score[max(by - 1, 0):by + 2, bx], by)])
+        return origin + self.c.anchor
+
+    def inside(self, p: np.ndarray) -> bool:
+        """Some of the carrier's blob lies in the frame at position p."""
+        h, w = self.shape
+        return -self.c.half < p[0] < w + self.c.half and -self.c.half < p[1] < h + self.c.half
+
+    def whole(self, p: np.ndarray) -> bool:
+        """The template placed at p lies wholly inside the frame."""
+        h, w = self.shape
+        th, tw = self.c.template.shape
+        x, y = p - self.c.anchor
+        return 0 <= x and x + tw <= w and 0 <= y and y + th <= h
+
+    def at(self, j: int, resid: np.ndarray) -> tuple[np.ndarray, float]:
+        """(u, v) of the carrier at frame j and whether it is tracked: 1 where found or
+        predicted at least partly outside the frame, 0 where lost."""
+        if j in self.seen:
+            return self.seen[j]
+        if j <= self.j:
+            return self.p + self.v * (j - self.j), np.nan
+        steps = j - self.j
+        pred = self.p + self.v * steps
+        gate = max(GATE_PX, 0.5 * float(np.hypot(*self.v))) * (1 + self.misses) * steps
+        whole = self.whole(pred)
+        found = self._match(resid, pred, gate) if self.inside(pred) else None
+        if found is not None:
+            if whole:  # a template cut by the frame's edge shifts the match: no velocity from it
+                self.v = self.v + VELOCITY_GAIN * (found - pred) / steps
+            self.p, self.misses, tracked = found, 0, 1.0
+        else:  # coasting; lost only where the whole carrier should be in the frame
+            self.p, self.misses = pred, self.misses + whole
+            tracked = 0.0 if whole else 1.0
+        self.j = j
+        self.seen[j] = (self.p, tracked)
+        return self.seen[j]
+
+
+def _vertex(row: np.ndarray, at: int) -> float:
+    """Sub-pixel offset of a peak from the vertex of the parabola through three samples
+    (0 at the border)."""
+    if len(row) < 3 or at == 0:
+        return 0.0
+    a, b, c = row
+    den = a - 2 * b + c
+    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den < 0 else 0.0
 
 
 class Segmenter:
@@ -119,6 +208,7 @@ class Segmenter:
         self.k = (float(-ndtri(FALSE_ALARMS / max(np.count_nonzero(valid), 1)))
                   if seg.k_sigma == "auto" else seg.k_sigma)
         self.carrier = self._track(pre - self.background) if track and seg.carrier == "track" else None
+        self.track = Track(self.carrier, len(pre) - 1, valid.shape) if self.carrier is not None else None
 
     def filter(self, img: np.ndarray) -> np.ndarray:
         """The PSF-matched filter: a unit-sum Gaussian of FWHM filter_fwhm_px (the default
@@ -161,40 +251,35 @@ class Segmenter:
         vel, p0 = np.polyfit(frames, pos, 1)
         if np.hypot(*vel) < 0.5:  # not moving: part of the scene, not a carrier
             return None
-        _, c0, _, _, peak = max(seen, key=lambda s: s[3])
+        best, c0, _, _, peak = max(seen, key=lambda s: s[3])
         h, w = self.valid.shape
         blob = np.zeros((h, w), np.uint8)  # union of the sightings, aligned on c0
         for _, c, b, _, _ in seen:
             shift = np.float32([[1, 0, c0[0] - c[0]], [0, 1, c0[1] - c[1]]])
             blob |= cv2.warpAffine(b.astype(np.uint8), shift, (w, h), flags=cv2.INTER_NEAREST)
         grown = cv2.dilate(blob, _disc(self.seg.carrier_margin_px))
-        half = max(cv2.boundingRect(grown)[2:]) // 2 + 1
-        return Carrier(blob=grown, c0=c0, p0=p0, vel=vel, peak=peak, half=half)
+        x, y, bw, bh = cv2.boundingRect(grown)
+        template = np.ascontiguousarray(resid[best][y:y + bh, x:x + bw], dtype=np.float32)
+        return Carrier(blob=grown, c0=c0, p0=p0, vel=vel, peak=peak, half=max(bw, bh) // 2 + 1,
+                       template=template, anchor=c0 - [x, y])
 
-    def carrier_at(self, j: int, resid: np.ndarray | None = None) -> np.ndarray | None:
-        """(u, v) of the carrier at frame j: predicted, then refined on its hot core."""
-        c = self.carrier
-        if c is None:
-            return None
-        p = c.p0 + c.vel * j
-        if resid is not None:
-            lo = np.maximum(np.int64(p) - c.half, 0)
-            win = resid[lo[1]:max(int(p[1]) + c.half + 1, 0), lo[0]:max(int(p[0]) + c.half + 1, 0)]
-            vv, uu = np.nonzero(win >= self.seg.carrier_hot * c.peak)
-            if len(uu):
-                wt = win[vv, uu]
-                p = lo + np.array([uu @ wt, vv @ wt]) / wt.sum()
-        return p
+    def carrier_at(self, j: int, resid: np.ndarray) -> tuple[np.ndarray | None, float]:
+        """(u, v) of the carrier at frame j (``Track``) and whether it is tracked there
+        (1, 0; NaN without a carrier)."""
+        if self.track is None:
+            return None, np.nan
+        return self.track.at(j, resid)
 
-    def exclusion(self, j: int, resid: np.ndarray | None = None) -> np.ndarray:
-        """Boolean mask of the carrier (and its plume) at frame j; empty without one."""
-        p = self.carrier_at(j, resid)
+    def exclusion(self, j: int, resid: np.ndarray) -> tuple[np.ndarray, float]:
+        """Boolean mask of the carrier (and its plume) at frame j, empty without one, and
+        whether it is tracked there."""
+        p, tracked = self.carrier_at(j, resid)
         if p is None:
-            return np.zeros(self.valid.shape, bool)
+            return np.zeros(self.valid.shape, bool), tracked
         dx, dy = p - self.carrier.c0
         shift = np.float32([[1, 0, dx], [0, 1, dy]])
         h, w = self.valid.shape
-        return cv2.warpAffine(self.carrier.blob, shift, (w, h), flags=cv2.INTER_NEAREST) > 0
+        return cv2.warpAffine(self.carrier.blob, shift, (w, h), flags=cv2.INTER_NEAREST) > 0, tracked
 
     def mask_radius(self, peaks: np.ndarray) -> float:
         """mask_px, or auto: MASK_SPACINGS median distances from a detection to the next
@@ -211,7 +296,7 @@ class Segmenter:
         carrier, when the same camera's rendering is measured); ``mask_px`` replaces the
         mask radius (another frame's, so that two masks are closed alike)."""
         resid = (frame - self.background).astype(np.float32)
-        excluded = self.exclusion(j, resid)
+        excluded, tracked = self.exclusion(j, resid)
         if exclude is not None:
             excluded |= exclude
         region = self.valid & ~excluded
@@ -224,4 +309,5 @@ class Segmenter:
         r = self.mask_radius(peaks) if mask_px is None else mask_px
         mask = close_mask(pixels, r) & region
         return Cut(resid=resid, above=above, pixels=pixels, peaks=peaks, mask=mask, mask_px=r,
-                   excluded=excluded, noise=noise, level=self.k * noise * self.per_count)
+                   excluded=excluded, carrier_tracked=tracked, noise=noise,
+                   level=self.k * noise * self.per_count)
