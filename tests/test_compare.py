@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from footage_gen import write_ffv1
 
 from taichi_chaff.cli import main
 from taichi_chaff.driver.runner import run
@@ -225,14 +226,7 @@ def test_noise_sigma_from_ten_background_frames():
 
 def ffv1(path, frames: np.ndarray) -> bool:
     """Write 16-bit grey FFV1, as the renderer does; False where OpenCV's FFmpeg lacks it."""
-    video = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"FFV1"), FPS, (W, H),
-                            [cv2.VIDEOWRITER_PROP_DEPTH, cv2.CV_16U, cv2.VIDEOWRITER_PROP_IS_COLOR, 0])
-    if not video.isOpened():
-        return False
-    for f in frames:
-        video.write(f)
-    video.release()
-    return True
+    return write_ffv1(path, frames, FPS)
 
 
 def test_16_bit_video_is_read_exactly(tmp_path, capsys):
