@@ -18,13 +18,13 @@ import yaml
 from taichi_chaff.errors import ConfigError
 
 if TYPE_CHECKING:
-    from taichi_chaff.render.renderer import Sight
     from taichi_chaff.scenario.schema import Scenario
 
 NAME = "camera.yaml"
+# ``sight`` below: a ``render.renderer.Sight`` (eye, view axes, focal length in pixels, camera)
 
 
-def image_points(sight: Sight, pos: np.ndarray) -> np.ndarray:
+def image_points(sight, pos: np.ndarray) -> np.ndarray:
     """(u, v) of each position in front of a camera through the renderer's pinhole
     (docs/rendering.md, "Geometry")."""
     d = pos - sight.eye
@@ -35,7 +35,7 @@ def image_points(sight: Sight, pos: np.ndarray) -> np.ndarray:
                      0.5 * h + sight.focal_px * (d @ sight.down) / z], axis=1)
 
 
-def geometry(sc: Scenario, sight: Sight) -> dict:
+def geometry(sc: Scenario, sight) -> dict:
     """Range, lens, pitch, frame rate, track direction and launch pixel of camera ``sight``."""
     i, cam = sight.index, sight.cam
     launch = np.asarray(sc.launcher.position_m, float)
@@ -51,7 +51,7 @@ def geometry(sc: Scenario, sight: Sight) -> dict:
                 launch_px=[float(u), float(v)])
 
 
-def description(sc: Scenario, sight: Sight) -> dict | None:
+def description(sc: Scenario, sight) -> dict | None:
     """The camera file's content: ``geometry``, the launch frame and the detector's gain and
     offset; None where the record does not hold the launch (start_s beyond the lead-in) or
     the launch point lies behind the camera."""
