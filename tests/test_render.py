@@ -202,7 +202,7 @@ def _files(root):
 
 def test_render_after_run_equals_render_during_run(tmp_path):
     cams = ("[{name: a, position_m: [-1, 1.5, 30], look_at_m: [4, 1.5, 0], resolution: [160, 128], "
-            "focal_length_m: 0.025, output: {preview_every: 5}}, "
+            "focal_length_m: 0.025, lead_in_s: 0.05, output: {preview_every: 5}}, "
             "{name: b, position_m: [1, 3, 20], look_at_m: [4, 1.5, 0], resolution: [96, 64], "
             "frame_rate_hz: 50, start_s: 0.02, psf: airy, "
             "detector: {fixed_pattern: {offset_rms_counts: 2.0}}, output: {colormap: ironbow}}]")
@@ -213,11 +213,16 @@ def test_render_after_run_equals_render_during_run(tmp_path):
     with h5py.File(run_dir / "snapshots.h5", "r") as f:  # snapshots also at frame times
         assert len(f["t"]) == 11
     index = (run_dir / "frames" / "a" / "frames.csv").read_text().splitlines()
-    assert index[0] == "frame,t,file,max,sum" and len(index) == 12
-    assert len((run_dir / "frames" / "b" / "frames.csv").read_text().splitlines()) == 1 + 5
+    assert index[0] == "frame,t,file,max,sum" and len(index) == 1 + 5 + 11  # 5 frames before launch
+    times = [float(row.split(",")[1]) for row in index[1:]]
+    assert np.allclose(times, np.arange(-5, 11) / 100.0)
+    assert index[6].startswith("5,0.0,frame_000005.png")  # the launch
+    # b: 0.1 s of lead-in before its start at 0.02 s: 4 frames before launch, then 0 to 0.1 s
+    b_index = (run_dir / "frames" / "b" / "frames.csv").read_text().splitlines()
+    assert [float(row.split(",")[1]) for row in b_index[1:]] == pytest.approx(np.arange(-4, 6) / 50.0)
     assert sorted(p.name for p in (run_dir / "frames" / "a" / "preview").iterdir()) == \
-        ["frame_000000.png", "frame_000005.png", "frame_000010.png"]
-    first = cv2.imread(str(run_dir / "frames" / "a" / "frame_000007.png"), cv2.IMREAD_UNCHANGED)
+        ["frame_000000.png", "frame_000005.png", "frame_000010.png", "frame_000015.png"]
+    first = cv2.imread(str(run_dir / "frames" / "a" / "frame_000012.png"), cv2.IMREAD_UNCHANGED)
     assert first.dtype == np.uint16 and first.shape == (128, 160)
     assert (run_dir / "frames" / "a" / "preview.mp4").stat().st_size > 0
     mkv = run_dir / "frames" / "a" / "counts.mkv"
@@ -226,13 +231,55 @@ def test_render_after_run_equals_render_during_run(tmp_path):
         frames = []
         while (got := cap.read())[0]:
             frames.append(got[1])
-        assert len(frames) == 11 and np.array_equal(frames[7], first)
+        assert len(frames) == 16 and np.array_equal(frames[12], first)
 
-    assert render_run(run_dir, out_dir=tmp_path / "again") == 16
+    assert render_run(run_dir, out_dir=tmp_path / "again") == 16 + 10
     during, after = _files(run_dir / "frames"), _files(tmp_path / "again" / "frames")
-    assert during.keys() == after.keys() and len(during) == (11 + 3 + 1) + (5 + 1 + 1)
+    assert during.keys() == after.keys() and len(during) == (16 + 4 + 1) + (10 + 1 + 1)
     assert all(during[k] == after[k] for k in during)
 
     assert main(["render", str(run_dir), "--camera", "b"]) == 0  # in place, one camera
     assert _files(run_dir / "frames") == during
     assert main(["render", str(run_dir), "--camera", "nope"]) == 2
+
+
+CARRIER_CAM = ("cameras=[{position_m: [0, 1.5, 500], look_at_m: [0, 1.5, 0], resolution: [320, 64], "
+               "psf: none, detector: {netd_k: 0, gain_counts_per_w_m2_sr: 1}}]")
+
+
+def test_recovery_temperature_of_a_carrier_in_flight():
+    from taichi_chaff.render.carrier import recovery_temperature
+
+    # T (1 + Pr^(1/3) (gamma - 1)/2 M^2): 288.15 K at Mach 0.7, Pr 0.71: 313.3 K
+    assert recovery_temperature(288.15, 0.7) == pytest.approx(313.3, abs=0.05)
+    assert recovery_temperature(250.0, 0.0) == 250.0
+
+
+def test_carrier_signal_is_its_quads_radiance_times_area_and_it_moves_with_the_carrier():
+    sc = load_scenario(None, ["chaff.count=1", "carrier.speed_m_s=200", "carrier.mach=null",
+                              "carrier.signature={enabled: true, body_temperature_k: 400, "
+                              "plume_segments: 4}", CARRIER_CAM, *CLEAN])
+    sig, r = sc.carrier.signature, Renderer(sc)
+    pos, triad = np.array([[0.0, 1.5, 0.0]]), FACE_ON[None]
+    px2_per_m2 = (FOCAL / (PITCH * 500.0)) ** 2  # pixels per m^2 at the carrier's range
+    band = (3.7, 4.8)
+    s = (np.arange(4) + 0.5) / 4 * sig.plume_length_m
+    width = sig.plume_diameter_m * (1 + (sig.plume_spread - 1) * s / sig.plume_length_m)
+    temp = 288.15 + (sig.plume_temperature_k - 288.15) * np.exp(-s / sig.plume_decay_m)
+    plume = sig.plume_emissivity * rad.inband_radiance(temp, band) * width * sig.plume_length_m / 4
+    body = sig.body_emissivity * rad.inband_radiance(400.0, band) * sig.body_length_m * sig.body_diameter_m
+    centres = []
+    for t in (-0.05, -0.04, 0.02):  # foils in the launcher before launch; the carrier moves on
+        r.frames(pos, triad, t)
+        img = r.excess_image(0)
+        if t < 0:
+            assert img.sum() == pytest.approx((body + plume.sum()) * px2_per_m2, rel=0.01)
+        v, u = np.nonzero(img > 0.5 * img.max())  # the hot plume
+        centres.append(u.mean())
+    metres_per_px = 500.0 * PITCH / FOCAL
+    assert (centres[1] - centres[0]) * metres_per_px == pytest.approx(200 * 0.01, rel=0.02)
+    assert (centres[2] - centres[0]) * metres_per_px == pytest.approx(200 * 0.07, rel=0.02)
+    off = load_scenario(sc, ["carrier.signature.enabled=false"])
+    r_off = Renderer(off)
+    r_off.frames(pos, triad, -0.05)
+    assert r_off.excess_image(0).sum() == 0.0

@@ -18,6 +18,8 @@ from taichi_chaff import runtime
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.kernels.render import FIXED, NEAR_M, NORMAL_BITS, FrameStack, camera_types
 from taichi_chaff.physics.atmosphere import isa
+from taichi_chaff.render import camera_file
+from taichi_chaff.render.carrier import CarrierSignature
 from taichi_chaff.render.frames import FrameWriter
 from taichi_chaff.render.radiometry import (
     DETECTION_K_SIGMA,
@@ -210,7 +212,6 @@ class Renderer(Radiometry):
         rt.lend(self)
         check_cameras(sc)
         super().__init__(sc, cameras, partial(_Camera, rt))
-        self.identity = np.arange(sc.chaff.count, dtype=np.int32)
         self.seed = (sc.seed & 0xFFFFFFFF, sc.seed >> 32)
         self.slot = {i: k for k, i in enumerate(self.cams)}  # index in the device stack
         cams = list(self.cams.values())
@@ -218,6 +219,7 @@ class Renderer(Radiometry):
         self.stack = FrameStack(rt, [c.cam.resolution for c in cams], [c.psf for c in cams],
                                 quantiles, [c.view for c in cams], [c.adc for c in cams],
                                 [c.background for c in cams])
+        self.carrier = CarrierSignature(sc, self.air_k) if sc.carrier.signature.enabled else None
         self.drawn = 0  # frames drawn so far: the stamp of the tiles drawn in a frame
         for i, c in self.cams.items():
             if c.fixed:
@@ -231,9 +233,14 @@ class Renderer(Radiometry):
         return int(np.clip(np.rint(c.adc.offset + c.adc.gain * c.background.min()), 0, c.adc.full))
 
     def frame_writer(self, root: str | Path) -> FrameWriter:
-        """A writer of this renderer's cameras' frames into ``root``."""
-        return FrameWriter(root, {i: c.cam for i, c in self.cams.items()},
-                           {i: self.floor_counts(i) for i in self.cams})
+        """A writer of this renderer's cameras' frames into ``root``, each camera's folder
+        with its ``camera.yaml`` (``camera_file``)."""
+        writer = FrameWriter(root, {i: c.cam for i, c in self.cams.items()},
+                             {i: self.floor_counts(i) for i in self.cams})
+        for c in self.cams.values():
+            if (desc := camera_file.description(self.scenario, c)) is not None:
+                camera_file.write(Path(root) / c.cam.name, desc)
+        return writer
 
     def _detect(self, index: int, frame: int, occlude: bool, noise: bool) -> np.ndarray:
         c = self.cams[index]
@@ -245,7 +252,8 @@ class Renderer(Radiometry):
     def frames(self, pos: np.ndarray, triad: np.ndarray, t: float,
                cameras: list[int] | None = None) -> dict[int, np.ndarray]:
         """uint16 counts (height, width) per camera index at time t. The views are not
-        checked here (``check_views``): chaffs behind a camera are simply not drawn."""
+        checked here (``check_views``): chaffs behind a camera are simply not drawn. Before
+        launch (t < 0) the chaffs are in the launcher's tube and not drawn."""
         pos = np.ascontiguousarray(pos, dtype=self.rt.np_float)
         axes = np.ascontiguousarray(triad, dtype=self.rt.np_float)
         temp = burn_temperature(t, self.burn, self.air_k)
@@ -254,14 +262,38 @@ class Renderer(Radiometry):
         for i in self.cams if cameras is None else cameras:
             c, slot = self.cams[i], self.slot[i]
             excess, depth = self.excess(i, pos, temp)
-            excess = excess.astype(self.rt.np_float)
-            order = np.argsort(depth, kind="stable").astype(np.int32) if occlude else self.identity
+            excess = excess * (t >= 0)
+            p, a = pos, axes
+            if self.carrier is not None:
+                p, a, excess, depth = self.with_carrier(c, t, pos, axes, excess, depth)
+            order = (np.argsort(depth, kind="stable").astype(np.int32) if occlude
+                     else np.arange(len(p), dtype=np.int32))
             self.drawn += 1
-            self.stack.rasterize(pos, axes, excess, order, slot, self.drawn, occlude)
+            self.stack.rasterize(p, a, excess.astype(self.rt.np_float), order, slot, self.drawn, occlude)
             self.stack.activate(slot, self.drawn)
             self.stack.spread_psf(slot, self.drawn)
             out[i] = self._detect(i, c.cam.frame_index(t), occlude, c.noise)
         return out
+
+    def with_carrier(self, c: Sight, t: float, pos, axes, excess, depth):
+        """The chaffs' arrays with the carrier's quads as camera ``c`` sees them at time t
+        appended (``carrier.CarrierSignature``)."""
+        chaff = self.scenario.chaff
+        cpos, caxes = self.carrier.quads(c.eye, t, chaff.side_a_m, chaff.side_b_m)
+        emission = self.carrier.emissivity * c.lookup(self.carrier.temperature)
+        cex, cdepth = c.excess(cpos, emission)
+        f = self.rt.np_float
+        return (np.concatenate([pos, cpos.astype(f)]), np.concatenate([axes, caxes.astype(f)]),
+                np.concatenate([excess, cex]), np.concatenate([depth, cdepth]))
+
+    def pre_launch(self, pos: np.ndarray, triad: np.ndarray, cameras: list[int] | None = None):
+        """(camera index, t, counts) of each camera's frames before launch, in order, of
+        the cloud at launch (``pos``, ``triad``)."""
+        for i in self.cams if cameras is None else cameras:
+            cam = self.cams[i].cam
+            for k in cam.pre_launch_frames():
+                t = cam.frame_time(k)
+                yield i, t, self.frames(pos, triad, t, [i])[i]
 
     def excess_image(self, index: int) -> np.ndarray:
         """Signal of the last frame of a camera before the detector: excess apparent
