@@ -21,7 +21,7 @@ from taichi_chaff.scenario.load import shipped_scenarios
 from helpers import ISOLATED, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ("aircraft_0p8ma", "sled_0p7ma")
+SHIPPED = ("aircraft_0p8ma", "sled_0p7ma", "sled_0p7ma_packets")
 TINY = [a for o in ("chaff.count=20", "cameras=[]", "time.duration_s=0.01", "time.output_interval_s=0.01",
                     *ISOLATED) for a in ("--set", o)]
 
