@@ -64,7 +64,8 @@ def relaxation(density: float, n: int = 32, duration: float = 0.2, arch: str = "
     u, x = np.array(u), np.array(x)
     out = {"density_kg_m3": density, "K": K, "speed_m_s": speed, "levels": {}}
     for level in LEVELS:
-        reach = np.array([np.interp(level, np.maximum.accumulate(u[:, j]), x[:, j]) for j in range(n)])
+        reach = np.array([np.interp(level, np.maximum.accumulate(u[:, j]), x[:, j]) if u[:, j].max() >= level
+                          else np.nan for j in range(n)])  # NaN: not reached within the duration
         out["levels"][level] = {"ours_median_m": float(np.median(reach)), "ours_min_m": float(reach.min()),
                                 "ours_max_m": float(reach.max()),
                                 "law_m": float(lin_law_distance(level, K, speed))}

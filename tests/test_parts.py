@@ -1,0 +1,36 @@
+"""``validate --parts`` (ops/parts.py): one foil's relaxation against Lin, Letchford &
+Holmes's law within the stated factor (LIN_FACTOR), the law's own distances, and the
+command's flags."""
+
+import numpy as np
+import pytest
+
+from taichi_chaff.ops.parts import LIN_C, LIN_FACTOR, lin_law_distance, relaxation
+
+from helpers import run_cli
+
+
+def test_law_distance_inverts_the_law():
+    K, U = 1.3e4, 238.0
+    for level in (0.5, 0.9):
+        x = lin_law_distance(level, K, U)
+        x_star = 9.80665 * x / U**2
+        assert 1 - np.exp(-np.sqrt(2 * LIN_C * K * x_star)) == pytest.approx(level, rel=1e-12)
+    assert lin_law_distance(0.9, K, U) == pytest.approx(1.28, abs=0.02)  # about 1.3 m for aluminium
+
+
+def test_aluminium_foil_relaxes_within_the_stated_factor_of_the_law():
+    r = relaxation(2700.0, n=8, duration=0.1)
+    assert r["K"] == pytest.approx(1.31e4, rel=0.01)
+    for level, v in r["levels"].items():
+        ratio = v["ours_median_m"] / v["law_m"]
+        assert 1 / LIN_FACTOR <= ratio <= LIN_FACTOR, (level, ratio)
+    assert r["levels"][0.9]["ours_median_m"] > r["levels"][0.5]["ours_median_m"]
+
+
+def test_parts_flags(capsys, tmp_path):
+    rc, _, err = run_cli(capsys, ["validate", "--parts", "--plates", "-o", str(tmp_path / "p")])
+    assert rc == 2 and "one of --plates and --parts" in err
+    rc, _, err = run_cli(capsys, ["validate", "--parts", "--seeds", "3", "-o", str(tmp_path / "p")])
+    assert rc == 2 and "not to --parts" in err
+    assert not (tmp_path / "p").exists()
