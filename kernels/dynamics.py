@@ -95,7 +95,8 @@ class ChaffFields:
         self.rejected = ti.field(ti.i32, shape=n)
         # Packets (kernels/packets.py): foils in each entity, of them at launch, the leader and
         # release rank of a foil in a packet, foils shed and not yet released, exposed faces
-        m = n if packets else 1
+        # (0-d without packets: no kernel reads them then)
+        m = n if packets else ()
         self.count, self.size, self.owner, self.rank, self.faces = (
             ti.field(ti.i32, shape=m) for _ in range(5))
         self.shed = ti.field(dtype, shape=m)

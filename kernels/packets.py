@@ -110,7 +110,7 @@ def release_pass(f: ti.template()):
                 out = 0.5 * f.count[lead] + (released - f.rank[k]) + 0.5  # in pitches
                 f.pos[k] = f.pos[lead] + (side * out * p.pk_pitch) * nd
                 f.vel[k], f.quat[k], f.omega[k] = f.vel[lead], f.quat[lead], f.omega[lead]
-                f.normal[k], f.air[k], f.h[k] = nd, f.air[lead], f.h[lead]
+                f.normal[k], f.air[k], f.h[k] = nd, f.air[lead], p.dt  # a foil's first trial step
                 f.grounded[k], f.count[k] = 0, 1
             else:
                 f.pos[k], f.vel[k] = f.pos[lead], f.vel[lead]

@@ -172,7 +172,8 @@ from taichi_chaff.driver import resources
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
 
-sc = load_scenario(None, ["chaff.count=100", "cameras=[]", "numerics.precision=" + sys.argv[1]])
+sc = load_scenario(None, ["chaff.count=100", "cameras=[]", "numerics.precision=" + sys.argv[1],
+                         "packets.enabled=" + sys.argv[2]])
 sim = Simulation(sc)
 
 def nbytes(obj):  # the 0-d parameter structs, a few hundred bytes, are not counted
@@ -181,16 +182,16 @@ def nbytes(obj):  # the 0-d parameter structs, a few hundred bytes, are not coun
 
 print(json.dumps({
     "fields": nbytes(sim.fields),
-    "counted_fields": 100 * resources.chaff_field_bytes(sc.numerics.precision)
+    "counted_fields": 100 * resources.chaff_field_bytes(sc.numerics.precision, sc.packets.enabled)
                       + resources.table_bytes(sc),
     "grid": nbytes(sim.grid) + nbytes(sim.wakes), "counted_grid": resources.grid_bytes(sc),
 }))
 """
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_counted_bytes_match_the_simulation_fields(precision):
-    proc = subprocess.run([sys.executable, "-c", FIELD_BYTES, precision], capture_output=True,
+@pytest.mark.parametrize("precision,packets", [("f64", "false"), ("f32", "false"), ("f64", "true")])
+def test_counted_bytes_match_the_simulation_fields(precision, packets):
+    proc = subprocess.run([sys.executable, "-c", FIELD_BYTES, precision, packets], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     got = json.loads(proc.stdout.splitlines()[-1])

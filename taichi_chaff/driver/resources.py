@@ -21,11 +21,12 @@ def float_bytes(precision: str) -> int:
     return 8 if precision == "f64" else 4
 
 
-def chaff_field_bytes(precision: str) -> int:
+def chaff_field_bytes(precision: str, packets: bool = False) -> int:
     """Device bytes per chaff."""
     # ChaffFields: pos, vel, omega, normal, air (3), quat (4), ax, ay, h (1) floats;
-    # grounded, accepted, rejected (i32)
-    return 22 * float_bytes(precision) + 3 * I32
+    # grounded, accepted, rejected (i32); with packets, shed (1 float) and count, size,
+    # owner, rank, faces (i32)
+    return 22 * float_bytes(precision) + 3 * I32 + (float_bytes(precision) + 5 * I32) * packets
 
 
 def table_bytes(sc: Scenario) -> int:
@@ -85,7 +86,8 @@ def run_memory_bytes(sc: Scenario, keep_in_memory: bool, n_snapshots: int) -> in
     """Memory a run needs: device fields and tables, host copies, kept snapshots."""
     n, p = sc.chaff.count, sc.numerics.precision
     kept = n * memory_snapshot_bytes(p) * n_snapshots if keep_in_memory else 0
-    return (n * (chaff_field_bytes(p) + host_bytes(p) + start_bytes()) + table_bytes(sc)
+    packets = sc.packets.enabled and sc.aero.enabled
+    return (n * (chaff_field_bytes(p, packets) + host_bytes(p) + start_bytes()) + table_bytes(sc)
             + grid_bytes(sc) + kept)
 
 
