@@ -313,23 +313,19 @@ def _cmd_render(args) -> int:
 def _cmd_validate(args) -> int:
     if args.plates and args.parts:
         raise ConfigError("give one of --plates and --parts")
-    if args.parts:
-        from taichi_chaff.ops.parts import run_parts
-
+    if args.plates or args.parts:
+        flag = "--plates" if args.plates else "--parts"
         if args.count != 1000 or args.seeds != 1 or args.set:
-            raise ConfigError("--count, --seeds and --set apply to the paper's tables, not to --parts")
-        out = Path(args.out or "parts")
-        run_parts(out, arch=args.arch, threads=args.threads, quiet=args.quiet)
-        _note(args, f"parts written to {out} (parts.json, summary.md, parts.png)")
-        return 0
-    if args.plates:
-        from taichi_chaff.ops.plates import run_plates
-
-        if args.count != 1000 or args.seeds != 1 or args.set:
-            raise ConfigError("--count, --seeds and --set apply to the paper's tables, not to --plates")
-        out = Path(args.out or "plates")
-        run_plates(out, arch=args.arch, threads=args.threads, quiet=args.quiet)
-        _note(args, f"plates written to {out} (plates.json, summary.csv, summary.md, plots)")
+            raise ConfigError(f"--count, --seeds and --set apply to the paper's tables, not to {flag}")
+        if args.plates:
+            from taichi_chaff.ops.plates import run_plates as suite
+        else:
+            from taichi_chaff.ops.parts import run_parts as suite
+        out = Path(args.out or flag[2:])
+        suite(out, arch=args.arch, threads=args.threads, quiet=args.quiet)
+        files = ("plates.json, summary.csv, summary.md, plots" if args.plates
+                 else "parts.json, summary.md, parts.png")
+        _note(args, f"{flag[2:]} written to {out} ({files})")
         return 0
     from taichi_chaff.ops.validate import validate
     from taichi_chaff.scenario.load import load_scenario
