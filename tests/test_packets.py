@@ -88,7 +88,7 @@ def packet_states(sizes, seed):
 
 @pytest.mark.gpu
 def test_packet_step_matches_the_oracle(ti_arch):
-    sizes = [400, 150, 60, 20, 5, 2]
+    sizes = [150, 80, 40, 20, 8, 2]  # 300 foils, as the other tests: one compiled field set
     st, lay = packet_states(sizes, seed=4)
     sc = isolated(f"chaff.count={len(st.pos)}", "packets.enabled=true", "aero.preset=physical",
                   "time.rtol=null", "ground.enabled=false", "packets.face_cp=-1e-12",
@@ -132,7 +132,7 @@ def test_packet_sheds_as_its_ode(wind, vel0):
 
 
 def test_release_starts_a_foil_in_its_leaders_state_and_keeps_the_count():
-    n0 = 40
+    n0 = 300
     sc = isolated(f"chaff.count={n0}", "packets.enabled=true", "aero.preset=physical",
                   "ground.enabled=false", "time.rtol=null")
     lay = layout(n0, None)
