@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -236,3 +237,57 @@ def test_render_after_run_equals_render_during_run(tmp_path):
     assert main(["render", str(run_dir), "--camera", "b"]) == 0  # in place, one camera
     assert _files(run_dir / "frames") == during
     assert main(["render", str(run_dir), "--camera", "nope"]) == 2
+
+
+@pytest.fixture(scope="module")
+def camera_run(tmp_path_factory):
+    """A tiny run with one small camera: 11 frames of 64 x 48."""
+    run_dir = tmp_path_factory.mktemp("cam") / "run"
+    cams = ("[{name: a, position_m: [-1, 1.5, 30], look_at_m: [4, 1.5, 0], resolution: [64, 48], "
+            "focal_length_m: 0.025, output: {preview_every: 5}}]")
+    run(None, out_dir=run_dir, plots=False,
+        overrides=["chaff.count=32", "time.duration_s=0.1", "aero.enabled=false", f"cameras={cams}"])
+    return run_dir
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage"])
+def test_render_of_a_damaged_snapshot_file_leaves_the_frames(capsys, tmp_path, camera_run, damage):
+    """A truncated or unreadable snapshots.h5: one line naming it, exit 2, and every old
+    frame, preview and index byte for byte as before, no temporary folder left."""
+    from helpers import run_cli
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(camera_run, run_dir)
+    before = _files(run_dir / "frames")
+    h5 = run_dir / "snapshots.h5"
+    data = h5.read_bytes()
+    h5.write_bytes(data[: len(data) // 2] if damage == "truncate" else b"not hdf5 " * 100)
+    rc, out, err = run_cli(capsys, ["render", str(run_dir)])
+    assert rc == 2 and "Traceback" not in err
+    assert len(err.splitlines()) == 1 and str(h5) in err, err
+    assert _files(run_dir / "frames") == before and len(before) == 11 + 3 + 1
+    assert sorted(p.name for p in run_dir.iterdir() if p.name.startswith(".")) == []
+
+
+def test_render_failing_midway_leaves_the_frames(tmp_path, camera_run, monkeypatch):
+    """A failure while frames are written (here: the sixth frame's render) keeps the old
+    frames and removes the half-written new ones."""
+    from taichi_chaff.render import renderer as rmod
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(camera_run, run_dir)
+    before = _files(run_dir / "frames")
+    calls = []
+    real = rmod.Renderer.frames
+
+    def failing(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 6:
+            raise OSError("disk full")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(rmod.Renderer, "frames", failing)
+    with pytest.raises(OSError, match="disk full"):
+        render_run(run_dir)
+    assert _files(run_dir / "frames") == before
+    assert [p.name for p in run_dir.iterdir() if p.name.startswith(".")] == []
