@@ -3,22 +3,27 @@ compare | scenarios`` (also ``python -m taichi_chaff``).
 
 Every bad input (a ``UserError``) ends with one line on stderr and exit code 2,
 before anything is written. Any other exception is a bug: its traceback, a line
-asking for a report, exit code 1.
+asking for a report, exit code 1. SIGTERM and SIGHUP stop a command as Ctrl-C does
+(``KeyboardInterrupt`` where it stands), with exit code 128 + the signal's number.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import traceback
-from contextlib import nullcontext
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from taichi_chaff.errors import ConfigError, UserError
 
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 130  # 128 + SIGINT; SIGTERM and SIGHUP give 143 and 129
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
 REPORT_TO = "to the taichi-chaff developers"
 QUIET = "no progress displays, tables or notes (errors and machine-readable output remain)"
 SCENARIO = ("scenario YAML, or the name of a shipped one (see `taichi-chaff scenarios`); "
@@ -426,7 +431,38 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+@contextmanager
+def stop_signals() -> Iterator[list[int]]:
+    """SIGTERM and SIGHUP raise ``KeyboardInterrupt`` as Ctrl-C does, once: the signals
+    after the first are only recorded, so that the stop it started completes. A signal
+    ignored when the command starts (SIGHUP under ``nohup``) stays ignored. Yields the
+    list of the signals received (in the main thread; elsewhere nothing is changed)."""
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+
+    def stop(signum, frame):
+        received.append(signum)
+        if len(received) == 1:
+            raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS
+                if signal.getsignal(s) is not signal.SIG_IGN}  # as under nohup: left ignored
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
+    with stop_signals() as received:
+        rc = _main(argv)
+    return 128 + received[0] if rc == EXIT_INTERRUPTED and received else rc
+
+
+def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "threads", None) is not None and args.threads < 1:
         print("taichi-chaff: error: --threads: must be >= 1", file=sys.stderr)

@@ -184,6 +184,8 @@ def run_predict_member(base: dict, member: Member, out: str, arch: str = "cpu",
     cams = [c["name"] for c in base["cameras"]]
     sets = list(member.overrides) + [f"seed={member.seed}"] + (["output.snapshots=true"] if cams else [])
     res = run(base, overrides=sets, arch=arch, threads=1, keep_snapshots=bool(cams), plots=False)
+    if res.interrupted:  # a stopped member is not done: it runs again on resuming
+        raise KeyboardInterrupt
     table = {c: res.extents[c] for c in COLUMNS}
     if cams:
         from taichi_chaff.render.renderer import Radiometry

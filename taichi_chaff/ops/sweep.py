@@ -95,6 +95,8 @@ def run_member(base: dict, member: Member, out: str, arch: str = "cpu") -> int:
 
     res = run(base, overrides=list(member.overrides) + [f"seed={member.seed}"], arch=arch,
               threads=1, keep_snapshots=False, plots=False)
+    if res.interrupted:  # a stopped member is not done: it runs again on resuming
+        raise KeyboardInterrupt
     write_member(out, member.index, {c: res.extents[c] for c in COLUMNS})
     return member.index
 

@@ -1,0 +1,136 @@
+"""SIGTERM and SIGHUP stop a command as Ctrl-C does: the same message, the outputs of
+the times done so far complete (``provenance.json`` says ``interrupted``), a stopped
+member left for the resume, old frames kept; exit code 128 + the signal's number.
+
+Each test starts the command in a subprocess, waits until it has made progress (a
+file appears), sends the signal to that process alone and reads what it left.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from taichi_chaff.driver.runner import run
+
+SIGNALS = [pytest.param(signal.SIGTERM, 143, id="SIGTERM"),
+           pytest.param(signal.SIGHUP, 129, id="SIGHUP")]
+QUICK = ["chaff.count=40", "interference.enabled=false", "ground.enabled=false", "cameras=[]"]
+LONG = QUICK + ["time.duration_s=60"]  # far longer than any test waits
+UNCERTAIN = "uncertainty=[{key: aero.cx0, dist: uniform, low: 0.01, high: 0.02}]"
+
+
+def sets(overrides):
+    return [a for o in overrides for a in ("--set", o)]
+
+
+def stop_when(args, cwd: Path, ready, signum, timeout=120) -> tuple[int, str]:
+    """``taichi-chaff ARGS`` in ``cwd``, sent ``signum`` once ``ready()``: exit code and stderr."""
+    proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", *args], cwd=cwd,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: [signal.signal(s, signal.SIG_DFL)
+                                                for s in (signal.SIGTERM, signal.SIGHUP)])
+    try:
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None and not ready() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None, f"finished before the signal: {proc.stderr.read()}"
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, err
+
+
+def lines(path: Path) -> int:
+    try:
+        return len(path.read_text().splitlines())
+    except OSError:
+        return 0
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_run_stops_cleanly(tmp_path, signum, code):
+    out = tmp_path / "out"
+    rc, err = stop_when(["run", "-o", "out", "--no-progress", *sets(LONG)], tmp_path,
+                        lambda: lines(out / "extents.csv") > 4, signum)
+    assert rc == code, err
+    rows = list(csv.DictReader(open(out / "extents.csv")))
+    last = float(rows[-1]["t"])
+    assert err == f"interrupted: out holds the times up to t = {last:.3f} s\n"
+    assert 0.15 <= last < 60
+    assert json.loads((out / "provenance.json").read_text())["interrupted"] is True
+    assert (out / "plots" / "extents.png").stat().st_size > 0
+    import h5py
+
+    with h5py.File(out / "snapshots.h5", "r") as f:
+        assert len(f["t"]) == len(rows)
+
+
+@pytest.fixture(scope="module")
+def camera_run(tmp_path_factory):
+    """A run with one small camera at 100 Hz over 2 s: 201 frames to re-render."""
+    run_dir = tmp_path_factory.mktemp("cam") / "run"
+    cams = "[{name: a, position_m: [-1, 1.5, 30], look_at_m: [4, 1.5, 0], resolution: [64, 48]}]"
+    run(None, out_dir=run_dir, plots=False,
+        overrides=["chaff.count=16", "time.duration_s=2", "aero.enabled=false", f"cameras={cams}"])
+    return run_dir
+
+
+def _frames(root: Path) -> dict[str, bytes]:
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_render_stops_and_keeps_the_old_frames(tmp_path, camera_run, signum, code):
+    run_dir = tmp_path / "run"
+    shutil.copytree(camera_run, run_dir)
+    before = _frames(run_dir / "frames")
+
+    def rendering():
+        return any(len(list(p.glob("a/frame_*.png"))) > 3 for p in run_dir.glob(".frames-*"))
+
+    rc, err = stop_when(["render", "run"], tmp_path, rendering, signum)
+    assert (rc, err) == (code, "taichi-chaff: interrupted\n")
+    assert _frames(run_dir / "frames") == before and len(before) > 200
+    assert [p.name for p in run_dir.iterdir() if p.name.startswith(".")] == []
+
+
+def _members(out: Path) -> list[str]:
+    return sorted(p.name for p in (out / "members").glob("*.csv")) if (out / "members").is_dir() else []
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_serial_sweep_stops_and_resumes(tmp_path, signum, code):
+    out = tmp_path / "s"
+    args = ["sweep", *sets(QUICK + ["time.duration_s=0.3"]), "--vary", "aero.damping_scale=1:4:40",
+            "--workers", "0", "-o", "s", "--no-progress"]
+    rc, err = stop_when(args, tmp_path, lambda: len(_members(out)) >= 2, signum)
+    assert (rc, err) == (code, "taichi-chaff: interrupted\n")
+    done = _members(out)
+    assert 2 <= len(done) < 40 and not list((out / "members").glob("*.tmp"))
+    for name in done:  # each member written is whole: all 7 output times
+        assert lines(out / "members" / name) == 1 + 7
+    assert json.loads((out / "manifest.json").read_text())["seeds"] == 1
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_serial_predict_stops_and_resumes(tmp_path, signum, code):
+    out = tmp_path / "p"
+    args = ["predict", *sets(QUICK + ["time.duration_s=0.3", UNCERTAIN]), "--members", "40",
+            "--workers", "0", "-o", "p", "--no-progress"]
+    rc, err = stop_when(args, tmp_path, lambda: len(_members(out)) >= 2, signum)
+    assert (rc, err) == (code, "taichi-chaff: interrupted\n")
+    done = _members(out)
+    assert 2 <= len(done) < 40
+    assert all(lines(out / "members" / name) == 1 + 7 for name in done)
+    assert not (out / "bands.csv").exists()
