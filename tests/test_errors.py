@@ -228,3 +228,79 @@ def test_meminfo_fallback(monkeypatch, tmp_path):
     assert resources.available_memory() == 9876543 * 1024
     monkeypatch.setattr(resources, "MEMINFO", tmp_path / "absent")
     assert resources.available_memory() is None  # and so no memory check
+
+
+# ------------------------------------------------------------------ races and sizes
+
+
+@pytest.mark.parametrize("existed", [False, True])
+def test_output_directory_taken_meanwhile_is_one_line(capsys, monkeypatch, tmp_path, existed):
+    """Another run claims the checked -o (new, or empty) before this one writes: one line,
+    exit 2, and the other run's files are left as they are."""
+    from taichi_chaff import outdir
+
+    out = tmp_path / "D"
+    if existed:
+        out.mkdir()
+    check = outdir.check_output_dir
+
+    def checked_then_taken(path, *args, **kwargs):
+        got = check(path, *args, **kwargs)
+        out.mkdir(exist_ok=True)
+        (out / "config.yaml").write_text("theirs")
+        return got
+
+    monkeypatch.setattr(outdir, "check_output_dir", checked_then_taken)
+    args = ["run", "-o", str(out), "--no-progress", "--set", "chaff.count=10", "--set", "cameras=[]"]
+    assert_one_line(*run_cli(capsys, args), "holds the files of another run")
+    assert [p.name for p in out.iterdir()] == ["config.yaml"]
+    assert (out / "config.yaml").read_text() == "theirs"
+
+
+def test_two_runs_started_together_one_wins(tmp_path):
+    """Two `run -o D` at the same moment: one writes D, the other is one line, exit 2."""
+    args = [sys.executable, "-m", "taichi_chaff.cli", "run", "-o", "D", "--no-progress", "-q",
+            "--set", "chaff.count=10", "--set", "cameras=[]", "--set", "time.duration_s=0.1",
+            "--set", "interference.enabled=false"]
+    procs = [subprocess.Popen(args, cwd=tmp_path, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    results = sorted((p.wait(timeout=300), p.stderr.read()) for p in procs)
+    assert [rc for rc, _ in results] == [0, 2], results
+    lost = results[1][1].splitlines()
+    assert len(lost) == 1 and lost[0].startswith("taichi-chaff: error: -o D: "), lost
+    assert json.loads((tmp_path / "D" / "provenance.json").read_text())["interrupted"] is False
+
+
+def _big(path, line: str, size: int):
+    path.write_text(line * (size // len(line) + 1))
+    return path
+
+
+@pytest.mark.parametrize("make, args, must_name", [
+    (lambda d: _big(d / "big.yaml", "# a comment line of a large scenario\n", 11 * 2**20),
+     lambda d: ["run", str(d / "big.yaml")], "more than the 10 MB"),
+    (lambda d: _big(d / "cam.yaml", "# comment\n", 11 * 2**20),
+     lambda d: ["compare", str(d / "f.npy"), "--camera", str(d / "cam.yaml"), "-o", str(d / "o")],
+     "--camera"),
+    (lambda d: _big(d / "m.csv", "0.1,1,1\n", 11 * 2**20),
+     lambda d: ["calibrate", "--measured", str(d / "m.csv"), "--fit", "aero.cx0=0:0.1",
+                "-o", str(d / "o")], "--measured"),
+])
+def test_inputs_above_10_mb_are_refused_at_once(capsys, tmp_path, make, args, must_name):
+    import time
+
+    make(tmp_path)
+    np.save(tmp_path / "f.npy", np.zeros((3, 4, 4), np.uint16))
+    t0 = time.perf_counter()
+    rc, out, err = run_cli(capsys, args(tmp_path))
+    assert time.perf_counter() - t0 < 2.0
+    assert_one_line(rc, out, err, must_name)
+    assert "MB" in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("text, where", [
+    ("chaff:\n  count: 10\n\tseed: 3\n", "line 3, column 1"),
+    ("chaff: {count: 10\n", "line 2, column 1"),
+])
+def test_yaml_errors_give_line_and_column(capsys, tmp_path, text, where):
+    (tmp_path / "s.yaml").write_text(text)
+    assert_one_line(*run_cli(capsys, ["run", str(tmp_path / "s.yaml")]), where)

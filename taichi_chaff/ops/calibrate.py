@@ -23,7 +23,7 @@ from scipy.stats import qmc
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.ops.sweep import member_seed
-from taichi_chaff.scenario.load import load_scenario
+from taichi_chaff.scenario.load import check_input_size, load_scenario
 from taichi_chaff.scenario.schema import Scenario
 
 AXES = ("x_len", "y_len", "z_len")
@@ -37,6 +37,7 @@ class Measured:
 
 def read_measured(path: str | Path) -> Measured:
     """CSV with columns t, x_len, y_len and optionally z_len (metres)."""
+    check_input_size(path, f"--measured {path}")
     try:
         data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True, comments="#"))
     except (OSError, ValueError) as exc:

@@ -28,6 +28,7 @@ def _error_line(err: ValidationError) -> str:
     return f"{loc}: {msg}{got}"
 
 
+MAX_INPUT_BYTES = 10 * 2**20  # of a scenario, camera or measured-extents file
 TAG = "tag:yaml.org,2002:"
 # The implicit scalars of the YAML 1.2 core schema: tag -> (pattern, first characters).
 # int is tried before float, whose pattern also matches "5".
@@ -93,8 +94,25 @@ def load_yaml(stream, label: str):
         return yaml.load(stream, Loader=StrictLoader)
     except DuplicateKeyError as exc:
         raise ConfigError(f"{label}: {exc}") from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        why = exc.problem or exc.context or str(exc).splitlines()[0]
+        raise ConfigError(f"{label}: not valid YAML{where} ({why})") from None
     except (yaml.YAMLError, ValueError) as exc:  # ValueError: undecodable text, ``!!int x``
         raise ConfigError(f"{label}: not valid YAML ({str(exc).splitlines()[0]})") from None
+
+
+def check_input_size(path: str | os.PathLike, label: str) -> None:
+    """Refuse a file above ``MAX_INPUT_BYTES`` before reading it (ConfigError); a file that
+    cannot be looked at is left to its reader."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return
+    if size > MAX_INPUT_BYTES:
+        raise ConfigError(f"{label}: {size / 2**20:.1f} MB, more than the {MAX_INPUT_BYTES // 2**20} MB "
+                          "an input file may have")
 
 
 def default_scenario_path() -> Path:
@@ -126,6 +144,7 @@ def read_yaml_mapping(path: str | os.PathLike, label: str | None = None,
     message for a file that cannot be opened.
     """
     label = label or str(path)
+    check_input_size(path, label)
     try:
         with open(path, encoding="utf-8") as fh:
             data = load_yaml(fh, label)
