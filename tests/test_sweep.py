@@ -201,3 +201,18 @@ def test_ctrl_c_on_a_local_cluster_is_one_line(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130 and err == "taichi-chaff: interrupted\n", err
+
+
+def test_a_range_of_an_integer_key_varies_it(capsys, tmp_path):
+    """`--vary chaff.count=10:20:3` runs counts 10, 15 and 20 (each member's cloud has that
+    many foils: its grounded fraction is a multiple of 1/count); a range with a step that
+    is not whole is one line naming the first value that is not an integer."""
+    rc, err = cli_sweep(capsys, tmp_path / "s", "--vary", "chaff.count=10:20:3", "--workers", "0")
+    assert rc == 0, err
+    ds = xr.load_dataset(tmp_path / "s" / "sweep.nc")
+    assert list(ds["chaff.count"].values) == [10, 15, 20]
+    assert parse_vary("interference.table_size=64:256:4") == ("interference.table_size", [64, 128, 192, 256])
+    assert parse_vary("aero.damping_scale=1:4:4")[1] == [1.0, 2.0, 3.0, 4.0]  # a float key stays float
+    rc, err = cli_sweep(capsys, tmp_path / "t", "--vary", "chaff.count=10:20:4", "--workers", "0")
+    assert rc == 2 and len(err) == 1 and "13.3333 is not an integer" in err[0], err
+    assert not (tmp_path / "t").exists()

@@ -35,7 +35,7 @@ from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.errors import ConfigError, UserError
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_dir
-from taichi_chaff.scenario.load import load_scenario, load_yaml
+from taichi_chaff.scenario.load import key_takes_integers, load_scenario, load_yaml
 from taichi_chaff.scenario.schema import Scenario
 
 # The scheduler of a LocalCluster gives a member whose worker died one more try (as
@@ -67,7 +67,13 @@ def parse_vary(item: str) -> tuple[str, list]:
             raise ConfigError(f"--vary {key}: lo:hi:n must be numbers") from None
         if n < 1 or n != int(n):
             raise ConfigError(f"--vary {key}: n must be a positive integer")
-        return key, [float(v) for v in np.linspace(lo, hi, int(n))]
+        values = [float(v) for v in np.linspace(lo, hi, int(n))]
+        if key_takes_integers(key):
+            if bad := [v for v in values if v != round(v)]:
+                raise ConfigError(f"--vary {key}={raw}: {bad[0]:g} is not an integer, which {key} "
+                                  "must be (choose lo, hi and n with whole steps)")
+            values = [int(round(v)) for v in values]
+        return key, values
     return key, [load_yaml(v, f"--vary {key}") for v in raw.split(",")]
 
 

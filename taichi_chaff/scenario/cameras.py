@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -144,6 +144,8 @@ class Burn(Strict):
 
 class Background(Strict):
     """A background surface: blackbody temperature or in-band radiance (give one)."""
+
+    ONE_OF: ClassVar = (("temperature_k", "radiance_w_m2_sr"),)  # one replaces the other in an overlay
 
     temperature_k: Temperature | None = None
     radiance_w_m2_sr: Annotated[float, Field(ge=0, le=1e6)] | None = None

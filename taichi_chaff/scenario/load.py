@@ -9,6 +9,7 @@ import re
 import textwrap
 from importlib import resources
 from pathlib import Path
+from typing import get_args
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -155,30 +156,112 @@ def read_yaml_mapping(path: str | os.PathLike, label: str | None = None,
     return data
 
 
+def section_model(model: type[BaseModel] | None, key: str) -> type[BaseModel] | None:
+    """The model of ``model``'s field ``key``: a section's, or a list's items' (None when
+    the field holds plain values or is unknown)."""
+    if model is None or key not in model.model_fields:
+        return None
+    todo = [model.model_fields[key].annotation]
+    while todo:
+        t = todo.pop(0)
+        if isinstance(t, type) and issubclass(t, BaseModel):
+            return t
+        todo += get_args(t)
+    return None
+
+
+def _flat_types(annotation) -> set:
+    out, todo = set(), [annotation]
+    while todo:
+        t = todo.pop()
+        if isinstance(t, type):
+            out.add(t)
+        todo += get_args(t)
+    return out
+
+
+def key_takes_integers(key: str) -> bool:
+    """Whether the scenario key ``key`` (as ``--set`` spells it) holds integers only."""
+    *path, last = split_key(key)
+    model = Scenario
+    for p in path:
+        model = model if isinstance(p, int) else section_model(model, p)
+    if model is None or last not in model.model_fields:
+        return False
+    types = _flat_types(model.model_fields[last].annotation)
+    return int in types and float not in types
+
+
+def _one_of(model: type[BaseModel] | None, given: dict, section: dict) -> None:
+    """Of each exclusive group of ``model`` (its ``ONE_OF``), the keys that ``given`` names
+    replace the others in ``section``: those are set to None."""
+    for group in getattr(model, "ONE_OF", ()):
+        if any(given.get(k) is not None for k in group):
+            section.update({k: None for k in group if k not in given})
+
+
+def split_key(key: str) -> list[str | int]:
+    """``cameras[0].focal_length_m`` or ``cameras.0.focal_length_m``: the names and indices."""
+    if not re.fullmatch(r"[^.\[\]]+(\[\d+\])*(\.[^.\[\]]+(\[\d+\])*)*", key):
+        raise ConfigError(f"--set {key}: expected key.path=value (a list item as cameras.0.key "
+                          "or cameras[0].key)")
+    parts = re.findall(r"[^.\[\]]+", key)
+    return [int(p) if p.isdigit() else p for p in parts]
+
+
+def _index(node: list, part, key: str) -> int:
+    if not isinstance(part, int):
+        raise ConfigError(f"--set {key}: {part}: the item of a list is given by its index")
+    if not 0 <= part < len(node):
+        raise ConfigError(f"--set {key}: index {part} is out of range (the list has {len(node)} item(s))")
+    return part
+
+
+def _child(node, part, key: str):
+    """The section or list ``part`` of ``node`` on the way to ``key`` (a missing section made)."""
+    if isinstance(node, list):
+        return node[_index(node, part, key)]
+    if isinstance(node, dict) and not isinstance(part, int):
+        child = node.setdefault(part, {})
+        if isinstance(child, (dict, list)):
+            return child
+    raise ConfigError(f"--set {key}: {part} is not a section or a list")
+
+
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
-    """Apply ``key.path=value`` strings; the value is parsed as YAML (``load_yaml``)."""
+    """Apply ``key.path=value`` strings; the value is parsed as YAML (``load_yaml``). A
+    list item is addressed by its index (``cameras.0.key`` or ``cameras[0].key``); a key of
+    an exclusive group (``carrier.mach`` / ``carrier.speed_m_s``) replaces the others."""
     data = copy.deepcopy(data)
     for item in overrides:
         key, sep, raw = item.partition("=")
         if not sep or not key:
             raise ConfigError(f"--set {item!r}: expected key.path=value")
         value = load_yaml(raw, f"--set {key}")
-        node = data
-        parts = key.split(".")
-        for p in parts[:-1]:
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise ConfigError(f"--set {key}: {p} is not a section")
-        node[parts[-1]] = value
+        *path, last = split_key(key)
+        node, model = data, Scenario
+        for p in path:
+            node = _child(node, p, key)
+            model = model if isinstance(p, int) else section_model(model, p)
+        if isinstance(node, list):
+            node[_index(node, last, key)] = value
+        elif isinstance(last, int):
+            raise ConfigError(f"--set {key}: {path[-1] if path else last} is not a list")
+        else:
+            node[last] = value
+            _one_of(model, {last: value}, node)
     return data
 
 
-def merge(base: dict, top: dict) -> dict:
-    """``top`` over ``base``: mappings merge key by key, lists and scalars replace."""
+def merge(base: dict, top: dict, model: type[BaseModel] | None = Scenario) -> dict:
+    """``top`` over ``base``: mappings merge key by key, lists and scalars replace; a key
+    of an exclusive group (``model``'s ``ONE_OF``) that ``top`` gives replaces the others."""
     out = dict(base)
     for key, value in top.items():
         below = base.get(key)
-        out[key] = merge(below, value) if isinstance(value, dict) and isinstance(below, dict) else value
+        out[key] = (merge(below, value, section_model(model, key))
+                    if isinstance(value, dict) and isinstance(below, dict) else value)
+    _one_of(model, top, out)
     return out
 
 

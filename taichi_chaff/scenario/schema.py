@@ -41,6 +41,7 @@ class Atmosphere(_Strict):
 
 
 class Carrier(_Strict):
+    ONE_OF: ClassVar = (("mach", "speed_m_s"),)  # one replaces the other in an overlay
     mach: Annotated[float, Field(ge=0, le=3)] | None = None
     speed_m_s: Annotated[float, Field(ge=0, le=1500)] | None = None
     direction: Vec3 = (1.0, 0.0, 0.0)
