@@ -14,11 +14,12 @@ import signal
 import sys
 import threading
 import traceback
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
-from taichi_chaff.errors import ConfigError, UserError
+from taichi_chaff.errors import ConfigError, RunWarning, UserError
 
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
@@ -209,8 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
                   "taichi-chaff predict aircraft_0p8ma --members 16 --workers 0 --set 'cameras=[]'",
                   "taichi-chaff predict --measured compare/compare.csv --scheduler tcp://host:8786")
     pr.add_argument("scenario", nargs="?", type=_scenario, help=SCENARIO)
-    pr.add_argument("--members", type=_positive_int, default=32,
-                    help="ensemble members (a Latin hypercube over the uncertain inputs)")
+    pr.add_argument("--members", type=int, default=32,
+                    help="ensemble members, >= 2 (a Latin hypercube over the uncertain inputs); "
+                         "below 20 the 5-95 % band is rough")
     pr.add_argument("--measured", help="CSV with t, x_len, y_len[, z_len] (s, m) to compare with the band")
     pr.add_argument("--measured-camera", metavar="NAME",
                     help="with --images: compare --measured with the extents measured in this "
@@ -456,8 +458,17 @@ def stop_signals() -> Iterator[list[int]]:
             signal.signal(s, handler)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None, shown=warnings.showwarning):
+    """A ``RunWarning`` as one ``taichi-chaff: warning:`` line; the others as Python shows them."""
+    if issubclass(category, RunWarning):
+        print(f"taichi-chaff: warning: {message}", file=sys.stderr)
+    else:
+        shown(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
-    with stop_signals() as received:
+    with stop_signals() as received, warnings.catch_warnings():
+        warnings.showwarning = _show_warning
         rc = _main(argv)
     return 128 + received[0] if rc == EXIT_INTERRUPTED and received else rc
 

@@ -11,3 +11,8 @@ class UserError(Exception):
 
 class ConfigError(UserError, ValueError):
     """A bad scenario or option: the message is one line naming the key path."""
+
+
+class RunWarning(UserWarning):
+    """A result that is valid but likely not what was meant (work wasted, a rough band):
+    the CLI prints it as one ``taichi-chaff: warning:`` line."""

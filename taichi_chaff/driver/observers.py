@@ -18,6 +18,7 @@ import csv
 import datetime as dt
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from taichi_chaff.driver.extents import COLUMNS, extents_row
 from taichi_chaff.driver.jobs import PlotWorker
 from taichi_chaff.driver.rundir import SNAPSHOT_FIELDS, provenance
 from taichi_chaff.driver.schedule import Schedule
-from taichi_chaff.errors import ConfigError
+from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.scenario.schema import Scenario
 
@@ -258,6 +259,11 @@ class Intensity(Output):
     def close(self, interrupted):
         for fh in self._fh.values():
             fh.close()
+        for name, rows in self.rows.items():
+            if rows and not any(row["in_view"] for row in rows):
+                warnings.warn(f"camera {name}: no foil was in its field of view at any of its "
+                              f"{len(rows)} frames (check its position_m and look_at_m)", RunWarning,
+                              stacklevel=2)
         if self.run.plots and any(self.rows.values()):
             self.run.plot_worker().submit("intensity_plot", self.rows,
                                           self.run.out / "plots" / "intensity.png")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.driver.observers import Output, Run, is_finite
 from taichi_chaff.driver.resources import check_resources
 from taichi_chaff.driver.schedule import schedule
+from taichi_chaff.errors import RunWarning
 from taichi_chaff.physics.launcher import CloudState, initial_cloud
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
@@ -74,6 +76,10 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
             for o in outputs:
                 if step in o.steps:
                     o.observe(step, sim.time, st)
+            if _all_grounded(sc, r, step, st):
+                warnings.warn(f"the whole cloud is on the ground at t = {sim.time:.3f} s: the run "
+                              "stopped there (time.stop_when_grounded)", RunWarning, stacklevel=2)
+                break
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -81,6 +87,13 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
         _close_all(outputs, interrupted, r)
     ext = {c: np.array([row[c] for row in r.rows]) for c in COLUMNS}
     return RunResult(sc, ext, r.snapshots, out, interrupted, time.perf_counter() - r.t0)
+
+
+def _all_grounded(sc: Scenario, r: Run, step: int, st: CloudState) -> bool:
+    """Whether the run stops early at ``step``: an output time before the last, with
+    ``time.stop_when_grounded`` and every foil on the ground."""
+    return (sc.time.stop_when_grounded and sc.ground.enabled and step in r.schedule.outputs
+            and step < r.schedule.last and bool(np.all(st.grounded)))
 
 
 def _close_all(outputs: list[Output], interrupted: bool, r: Run) -> None:

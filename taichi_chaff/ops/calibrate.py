@@ -12,6 +12,7 @@ the Jacobian at the optimum and the residuals' covariance across seeds
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +21,7 @@ import yaml
 from scipy.optimize import least_squares
 from scipy.stats import qmc
 
-from taichi_chaff.errors import ConfigError
+from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.ops.sweep import member_seed
 from taichi_chaff.scenario.load import check_input_size, load_scenario
@@ -49,6 +50,8 @@ def read_measured(path: str | Path) -> Measured:
     cols = [c for c in AXES if c in names]
     if not all(np.all(np.isfinite(data[c])) for c in ("t", *cols)):
         raise ConfigError(f"--measured {path}: values must be finite numbers")
+    if neg := [c for c in cols if np.any(data[c] < 0)]:
+        raise ConfigError(f"--measured {path}: {neg[0]} has negative values (extents are lengths, >= 0)")
     t = data["t"]
     if len(t) < 2 or np.any(np.diff(t) <= 0) or t[0] < 0:
         raise ConfigError(f"--measured {path}: t must be >= 0 and strictly increasing (>= 2 rows)")
@@ -90,9 +93,11 @@ class Objective:
         seeds = self.seeds if seeds is None else seeds
         out = {c: np.zeros((len(seeds), len(self.m.t))) for c in self.m.extents}
         for k, seed in enumerate(seeds):
-            res = run(self.base, overrides=self.overrides(x) + [
-                f"seed={seed}", f"time.output_interval_s={step!r}", f"time.duration_s={duration!r}"],
-                arch=self.arch, keep_snapshots=False, plots=False)
+            with warnings.catch_warnings():  # a grounded cloud's stop: interpolated as it lies
+                warnings.simplefilter("ignore", RunWarning)
+                res = run(self.base, overrides=self.overrides(x) + [
+                    f"seed={seed}", f"time.output_interval_s={step!r}", f"time.duration_s={duration!r}"],
+                    arch=self.arch, keep_snapshots=False, plots=False)
             for c in out:
                 out[c][k] = np.interp(self.m.t, res.extents["t"], res.extents[c])
         self.evaluations += 1
@@ -178,6 +183,9 @@ def calibrate(scenario, measured: str | Path, fit: list[str], seeds: int = 3, st
     so a few seeds understate it). ``quiet``: no progress display."""
     base = load_scenario(scenario, overrides)
     m = read_measured(measured)
+    if m.t[-1] > base.time.duration_s + 1e-9:
+        raise ConfigError(f"--measured {measured}: times up to {m.t[-1]:g} s, beyond the run's "
+                          f"time.duration_s ({base.time.duration_s:g} s); set a longer duration")
     specs = [parse_fit(f) for f in fit]
     for key, lo, hi in specs:  # both bounds must give valid scenarios
         load_scenario(base, [f"{key}={lo!r}", f"{key}={hi!r}"])

@@ -22,6 +22,7 @@ import csv
 import os
 import tempfile
 import time
+import warnings
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import partial
@@ -30,15 +31,25 @@ from pathlib import Path
 import numpy as np
 
 from taichi_chaff.driver.extents import COLUMNS
-from taichi_chaff.errors import ConfigError
+from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.ops.calibrate import Measured, read_measured
-from taichi_chaff.ops.sweep import Member, MembersFailed, member_seed, merge, run_members, write_member
+from taichi_chaff.ops.sweep import (
+    ALIGNED,
+    Member,
+    MembersFailed,
+    member_seed,
+    merge,
+    run_members,
+    write_member,
+)
 from taichi_chaff.outdir import check_output_dir
 from taichi_chaff.scenario.load import load_scenario
 from taichi_chaff.scenario.schema import Scenario
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 EXTENTS = ("x_len", "y_len", "z_len")  # the extents the report, the plot and the ranking show
+MIN_MEMBERS = 2  # the fewest members that give a spread (the CLI's --members too)
+ROUGH_BELOW = 20  # fewer members: the 5 and 95 % quantiles rest on one or two of them
 DESIGN_STREAM = 0x5EED  # the design's random stream, apart from the members' seeds
 
 
@@ -182,7 +193,7 @@ def run_predict_member(base: dict, member: Member, out: str, arch: str = "cpu",
     from taichi_chaff.driver.runner import run
 
     cams = [c["name"] for c in base["cameras"]]
-    sets = list(member.overrides) + [f"seed={member.seed}"] + (["output.snapshots=true"] if cams else [])
+    sets = [*member.overrides, f"seed={member.seed}", *ALIGNED] + (["output.snapshots=true"] if cams else [])
     res = run(base, overrides=sets, arch=arch, threads=1, keep_snapshots=bool(cams), plots=False)
     if res.interrupted:  # a stopped member is not done: it runs again on resuming
         raise KeyboardInterrupt
@@ -221,8 +232,8 @@ def predict(scenario=None, members: int = 32, out: str | Path | None = None,
     ``pos_<camera>_*`` of the foils they detect; docs/prediction.md). ``measured_camera``:
     the ``measured`` extents are compared with that camera's image-based bands.
     """
-    if members < 2:
-        raise ConfigError("--members: must be >= 2")
+    if members < MIN_MEMBERS:
+        raise ConfigError(f"--members: must be >= {MIN_MEMBERS} (got {members})")
     if workers is not None and workers < 0:
         raise ConfigError("--workers: must be >= 0")
     if connect_timeout <= 0:
@@ -240,6 +251,9 @@ def predict(scenario=None, members: int = 32, out: str | Path | None = None,
                               f"scenario ({', '.join(names)})")
     if meas is not None and meas.t[-1] > base.time.duration_s + 1e-9:
         raise ConfigError(f"--measured {measured}: times beyond time.duration_s ({base.time.duration_s} s)")
+    if members < ROUGH_BELOW:
+        warnings.warn(f"--members {members}: a 5-95 % band from fewer than {ROUGH_BELOW} members is "
+                      "rough (its outer quantiles rest on one or two members)", RunWarning, stacklevel=2)
     plan = design(base, members)
     with nullcontext(out) if out is not None else tempfile.TemporaryDirectory() as where:
         where = check_output_dir(where, resume="manifest.json")

@@ -43,6 +43,8 @@ from taichi_chaff.scenario.schema import Scenario
 # that a worker's death counts against its own member only.
 LOCAL_SCHEDULER = {"distributed.scheduler.allowed-failures": 1,
                    "distributed.scheduler.worker-saturation": 1.0}
+# Members run to the end, so that their extents share the output times of the merged set.
+ALIGNED = ("time.stop_when_grounded=false",)
 FORKSERVER = {"distributed.worker.multiprocessing-method": "forkserver"}
 
 
@@ -99,7 +101,7 @@ def run_member(base: dict, member: Member, out: str, arch: str = "cpu") -> int:
     """Run one member (inside a worker: it starts its own Taichi) and write its CSV."""
     from taichi_chaff.driver.runner import run
 
-    res = run(base, overrides=list(member.overrides) + [f"seed={member.seed}"], arch=arch,
+    res = run(base, overrides=list(member.overrides) + [f"seed={member.seed}", *ALIGNED], arch=arch,
               threads=1, keep_snapshots=False, plots=False)
     if res.interrupted:  # a stopped member is not done: it runs again on resuming
         raise KeyboardInterrupt

@@ -234,6 +234,8 @@ class Time(_Strict):
     rtol: Annotated[float, Field(ge=1e-9, le=0.1)] | None = Field(1.0e-4, description=(
         "local error tolerance of each chaff's adaptive steps; null: fixed steps of dt_s"))
     dt_max_s: Annotated[float, Field(gt=0, le=0.1, description="largest adaptive step")] = 1.0e-3
+    stop_when_grounded: bool = Field(True, description=(
+        "stop at the first output time where the whole cloud is on the ground (extents.csv ends there)"))
 
     @field_validator("output_interval_s")
     @classmethod
