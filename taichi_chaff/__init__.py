@@ -1,32 +1,32 @@
-"""taichi-chaff: clouds of burning chaff from surface-type infrared decoys."""
+"""taichi-chaff: clouds of burning chaff from surface-type infrared decoys.
+
+The Python API (docs/api.md): ``run``, ``predict``, ``sweep``, ``calibrate``, ``compare``
+and ``render``, as the commands of the same names, and ``open_run`` to read a run
+directory back; ``RunResult``, ``Prediction`` and ``Fit`` are what they return. A
+scenario is a YAML path, the name of a shipped one (``"aircraft_0p8ma"``), a dict laid
+over the embedded sled scenario, or None for that scenario.
+"""
 
 import os
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 os.environ.setdefault("TI_LOG_LEVEL", "error")
 
+from taichi_chaff.errors import ConfigError, RunWarning, UserError  # noqa: E402
 from taichi_chaff.version import __version__  # noqa: E402
 
-
-def run(scenario=None, out_dir=None, **kwargs):
-    """Simulate a scenario: a path, None for the embedded sled default, or a dict laid
-    over that default (nested sections merge key by key, lists and values replace), the
-    same as ``taichi-chaff run --set``.
-
-    Returns a :class:`taichi_chaff.driver.runner.RunResult`; see ``runner.run``.
-    """
-    from taichi_chaff.driver.runner import run as _run
-
-    return _run(scenario, out_dir=out_dir, **kwargs)
+API = ("Fit", "Prediction", "RunResult", "calibrate", "compare", "open_run", "predict", "render",
+       "run", "sweep")  # from taichi_chaff.api, imported on first use (the CLI starts without it)
+__all__ = ["ConfigError", "RunWarning", "UserError", "__version__", *API]
 
 
-def predict(scenario=None, members=32, out=None, **kwargs):
-    """The prediction band of a scenario (as ``run`` takes it) over its ``uncertainty:``
-    inputs, ``members`` runs; with ``out`` also written there, as ``taichi-chaff predict``.
+def __getattr__(name: str):
+    if name in API:
+        from taichi_chaff import api
 
-    Returns a :class:`taichi_chaff.ops.predict.Prediction`: ``t``, and ``bands[column]``
-    (the 5/25/50/75/95 % quantiles x time); see ``ops.predict.predict``.
-    """
-    from taichi_chaff.ops.predict import predict as _predict
+        return getattr(api, name)
+    raise AttributeError(f"module 'taichi_chaff' has no attribute {name!r}")
 
-    return _predict(scenario, members=members, out=out, **kwargs)
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

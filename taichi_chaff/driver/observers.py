@@ -48,6 +48,8 @@ class Run:
     threads: int | None = None
     rows: list[dict] = field(default_factory=list)  # extents rows at the output times
     snapshots: list[CloudState] = field(default_factory=list)
+    snapshot_times: list[float] = field(default_factory=list)
+    provenance: dict | None = None  # provenance.json, once written
     device: str = ""  # the arch Taichi runs on
     steps_done: int = 0
     started: dt.datetime = field(default_factory=lambda: dt.datetime.now(dt.timezone.utc))
@@ -120,6 +122,7 @@ class RunDirectory(Output):
                           time.perf_counter() - r.t0, r.steps_done, interrupted)
         with open(r.out / "provenance.json", "w", encoding="utf-8") as fh:
             json.dump(info, fh, indent=2)
+        r.provenance = info
 
 
 class Extents(Output):
@@ -157,6 +160,7 @@ class KeptSnapshots(Output):
 
     def observe(self, step, t, state):
         self.run.snapshots.append(state)
+        self.run.snapshot_times.append(t)
 
 
 class SnapshotFile(Output):
@@ -238,7 +242,7 @@ class Intensity(Output):
         from taichi_chaff.render.renderer import INTENSITY_COLUMNS, Radiometry
 
         self.run, self.due, self.steps = run, run.frames, frozenset(run.frames)
-        self.radiometry = Radiometry(run.scenario)
+        self.radiometry, self.columns = Radiometry(run.scenario), INTENSITY_COLUMNS
         names = [cam.name for cam in run.scenario.cameras]
         self.rows: dict[str, list[dict]] = {name: [] for name in names}
         self._fh = {name: open(run.out / f"intensity_{name}.csv", "w", newline="", encoding="utf-8")
@@ -265,7 +269,9 @@ class Intensity(Output):
                               f"{len(rows)} frames (check its position_m and look_at_m)", RunWarning,
                               stacklevel=2)
         if self.run.plots and any(self.rows.values()):
-            self.run.plot_worker().submit("intensity_plot", self.rows,
+            columns = {name: {c: [row[c] for row in rows] for c in self.columns}
+                       for name, rows in self.rows.items()}
+            self.run.plot_worker().submit("intensity_plot", columns,
                                           self.run.out / "plots" / "intensity.png")
 
 

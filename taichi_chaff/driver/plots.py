@@ -78,13 +78,17 @@ def cloud_figure(pos: np.ndarray, grounded: np.ndarray, t: float, ground: float 
 
 def cloud_views(pos: np.ndarray, grounded: np.ndarray, t: float, ground: float | None,
                 path: Path) -> None:
-    plt = _pyplot()
-    fig = cloud_figure(pos, grounded, t, ground)
+    _save(cloud_figure(pos, grounded, t, ground), path)
+
+
+def _save(fig: Figure, path: Path) -> None:
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _pyplot().close(fig)
 
 
-def extents_plot(ext: np.ndarray, path: Path) -> None:
+def extents_figure(ext) -> Figure:
+    """The X, Y and Z extents (max - min and 1-99 %) against time; ``ext``: columns of
+    extents.csv by name."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
     for name, color in (("x", "tab:blue"), ("y", "tab:green"), ("z", "tab:orange")):
@@ -94,26 +98,32 @@ def extents_plot(ext: np.ndarray, path: Path) -> None:
     ax.set_ylabel("cloud extent / m")
     ax.grid(alpha=0.3)
     ax.legend(ncols=2, fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
-def intensity_plot(rows: dict[str, list[dict]], path: Path) -> None:
-    """Radiant intensity and foils detected against time, one line per camera (rows of
-    intensity_<camera>.csv; docs/rendering.md, "Radiant intensity")."""
+def extents_plot(ext, path: Path) -> None:
+    _save(extents_figure(ext), path)
+
+
+def intensity_figure(columns: dict[str, dict]) -> Figure:
+    """Radiant intensity and foils detected against time, one line per camera
+    (``columns[camera]``: the columns of intensity_<camera>.csv by name; docs/rendering.md,
+    "Radiant intensity")."""
     plt = _pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True, constrained_layout=True)
-    for name, cam_rows in rows.items():
-        t = [r["t"] for r in cam_rows]
-        top.plot(t, [r["intensity_w_sr"] for r in cam_rows], label=name)
-        bottom.plot(t, [r["detected"] for r in cam_rows], label=name)
+    for name, cam in columns.items():
+        top.plot(cam["t"], cam["intensity_w_sr"], label=name)
+        bottom.plot(cam["t"], cam["detected"], label=name)
     top.set_ylabel("excess radiant intensity / W sr$^{-1}$")
     bottom.set(xlabel="t / s", ylabel="foils detected")
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
     top.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def intensity_plot(columns: dict[str, dict], path: Path) -> None:
+    _save(intensity_figure(columns), path)
 
 
 def run_extents_plot(run_dir: str | Path) -> Path:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -14,31 +13,13 @@ import numpy as np
 from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.driver.observers import Output, Run, is_finite
 from taichi_chaff.driver.resources import check_resources
+from taichi_chaff.driver.result import RunResult, read_outputs
 from taichi_chaff.driver.schedule import schedule
 from taichi_chaff.errors import RunWarning
 from taichi_chaff.physics.launcher import CloudState, initial_cloud
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
 from taichi_chaff.scenario.schema import Scenario
-
-
-@dataclass
-class RunResult:
-    scenario: Scenario
-    extents: dict[str, np.ndarray]  # columns of extents.csv
-    snapshots: list[CloudState] = field(default_factory=list)  # one per output time
-    run_dir: Path | None = None
-    interrupted: bool = False
-    wall_time_s: float = 0.0
-
-    @property
-    def times(self) -> np.ndarray:
-        return self.extents["t"]
-
-    def at(self, t: float) -> dict[str, float]:
-        """Extents row nearest to time t."""
-        k = int(np.argmin(np.abs(self.times - t)))
-        return {c: float(self.extents[c][k]) for c in COLUMNS}
 
 
 def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cpu",
@@ -86,7 +67,9 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
         sim.close()
         _close_all(outputs, interrupted, r)
     ext = {c: np.array([row[c] for row in r.rows]) for c in COLUMNS}
-    return RunResult(sc, ext, r.snapshots, out, interrupted, time.perf_counter() - r.t0)
+    intensity, frames = read_outputs(out, sc) if out is not None else ({}, {})
+    return RunResult(sc, ext, r.snapshots, out, interrupted, time.perf_counter() - r.t0,
+                     np.array(r.snapshot_times), intensity, frames, r.provenance)
 
 
 def _all_grounded(sc: Scenario, r: Run, step: int, st: CloudState) -> bool:

@@ -148,6 +148,10 @@ def parameter_std(jac: np.ndarray, fun: np.ndarray, seed_fun: np.ndarray, fit_se
 
 @dataclass
 class Fit:
+    """A calibration: the fitted ``names`` with their ``value`` and 1-sigma ``std`` within
+    ``bounds``, the RMS relative error of the fitted (and held-out) times, the objective's
+    ``evaluations`` and the ``simulated`` extents at the measured times."""
+
     names: list[str]
     value: np.ndarray
     std: np.ndarray

@@ -111,6 +111,18 @@ class Prediction:
     def median(self, column: str) -> np.ndarray:
         return self.bands[column][QUANTILES.index(0.5)]
 
+    def to_xarray(self):
+        """An ``xarray.Dataset``: each column's band over (``quantile``, ``time``), its members'
+        values as ``<column>_members`` over (``member``, ``time``), and the members' inputs
+        and seeds over ``member``."""
+        import xarray as xr
+
+        data = {c: (("quantile", "time"), b) for c, b in self.bands.items()}
+        data |= {f"{c}_members": (("member", "time"), v) for c, v in self.values.items()}
+        coords = {"quantile": list(QUANTILES), "time": self.t, "seed": ("member", self.seeds)}
+        coords |= {k: ("member", v) for k, v in self.inputs.items()}
+        return xr.Dataset(data, coords=coords)
+
     def strongest(self, column: str, k: int = -1) -> tuple[str, float]:
         """The input of the largest |rank correlation| with ``column`` at time index ``k``."""
         keys = list(self.inputs)

@@ -271,14 +271,15 @@ def _read_scenario(path: str | os.PathLike) -> dict:
 
 def load_scenario(source: str | os.PathLike | dict | Scenario | None = None,
                   overrides: list[str] | None = None) -> Scenario:
-    """Scenario from a path, None (the embedded sled default), a dict over the embedded
-    default (as ``--set`` overrides are) or a Scenario; then ``overrides``."""
+    """Scenario from a path or the name of a shipped scenario, None (the embedded sled
+    default), a dict over the embedded default (as ``--set`` overrides are) or a Scenario;
+    then ``overrides``."""
     if isinstance(source, Scenario):
         data = source.model_dump()
     elif isinstance(source, dict):
         data = merge(_read_scenario(default_scenario_path()), source)
     else:
-        data = _read_scenario(default_scenario_path() if source is None else source)
+        data = _read_scenario(default_scenario_path() if source is None else resolve_scenario(str(source)))
     data = apply_overrides(data, overrides or [])
     try:
         return Scenario.model_validate(data)

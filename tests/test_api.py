@@ -1,0 +1,122 @@
+"""The public Python API: docs/api.md's examples run; a run directory opened with
+``open_run`` is the result the run returned; tables and figures; ``help`` lists the
+public names only; the functions are quiet."""
+
+from __future__ import annotations
+
+import pydoc
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import taichi_chaff
+from taichi_chaff.scenario.load import load_scenario
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "api.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.S)
+
+
+@pytest.mark.parametrize("k", range(len(BLOCKS)))
+def test_the_examples_of_api_md_run(k, capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(BLOCKS[k], f"docs/api.md example {k + 1}", "exec"), {})
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_there_are_examples():
+    assert len(BLOCKS) >= 3
+
+
+CAMERA = ("[{name: cam, position_m: [-1, 1.5, 30], look_at_m: [0, 1.6, 0], resolution: [32, 24], "
+          "focal_length_m: 0.002}]")
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    """The default scenario, small and short, with one small camera, kept in memory too."""
+    out = tmp_path_factory.mktemp("api") / "run"
+    res = taichi_chaff.run(None, out_dir=out, keep_snapshots=True,
+                           overrides=["chaff.count=30", "time.duration_s=0.1", f"cameras={CAMERA}"])
+    return res, out
+
+
+def test_open_run_gives_the_result_the_run_returned(default_run):
+    res, out = default_run
+    again = taichi_chaff.open_run(out)
+    assert again.config == res.config and again.provenance == res.provenance
+    assert again.provenance["interrupted"] is False and again.run_dir == out
+    for c in res.extents:
+        assert np.array_equal(again.extents[c], res.extents[c]), c
+    assert set(again.intensity) == set(res.intensity) == {"cam"}
+    for c in res.intensity["cam"]:
+        assert np.array_equal(again.intensity["cam"][c], res.intensity["cam"][c])
+    assert again.frames == res.frames and len(res.frames["cam"]) == 11
+    assert all(p.is_file() for p in res.frames["cam"])
+    # snapshots.h5 has the output times and the frame times; the result kept the output times
+    kept = {round(t, 9): s for t, s in zip(res.snapshot_times, res.snapshots)}
+    assert len(kept) == len(res.times) == 3
+    read = {round(t, 9): s for t, s in zip(again.snapshot_times, again.snapshots)}
+    assert set(kept) <= set(read) and len(read) == 11
+    for t, s in kept.items():
+        assert np.array_equal(read[t].pos, s.pos) and np.array_equal(read[t].grounded, s.grounded)
+        assert np.allclose(read[t].triad(), s.triad(), atol=1e-12)
+
+
+def test_tables_and_figures_of_a_result(default_run):
+    from matplotlib.figure import Figure
+
+    res = taichi_chaff.open_run(default_run[1])
+    df = res.to_pandas()
+    assert list(df.index) == list(res.times) and df.index.name == "t"
+    assert np.array_equal(df["x_len"].to_numpy(), res.extents["x_len"])
+    ds = res.to_xarray()
+    assert np.array_equal(ds["y_len"].values, res.extents["y_len"])
+    assert ds["pos"].dims == ("snapshot_time", "chaff", "axis") and ds["pos"].shape == (11, 30, 3)
+    assert np.array_equal(ds["intensity_w_sr_cam"].values, res.intensity["cam"]["intensity_w_sr"])
+    t, state = res.snapshot(0.05)
+    assert t == pytest.approx(0.05)
+    cloud = res.plot_cloud(0.05)
+    side = cloud.axes[0].collections[0].get_offsets()  # the airborne foils, x against y
+    assert isinstance(cloud, Figure) and len(side) == np.count_nonzero(state.grounded == 0)
+    extents = res.plot_extents()
+    x_line = extents.axes[0].lines[0]
+    assert np.array_equal(x_line.get_ydata(), res.extents["x_len"])
+    intensity = res.plot_intensity()
+    assert np.array_equal(intensity.axes[0].lines[0].get_ydata(), res.intensity["cam"]["intensity_w_sr"])
+
+
+def test_a_result_without_snapshots_says_so():
+    res = taichi_chaff.run(None, keep_snapshots=False,
+                           overrides=["chaff.count=10", "time.duration_s=0.05", "cameras=[]"])
+    with pytest.raises(taichi_chaff.ConfigError, match="no snapshots"):
+        res.plot_cloud(0.0)
+
+
+@pytest.mark.filterwarnings("ignore::taichi_chaff.RunWarning")  # 4 members: a rough band
+def test_shipped_names_and_quiet(capsys):
+    small = ["chaff.count=10", "time.duration_s=0.02", "time.output_interval_s=0.01",
+             "interference.enabled=false", "cameras=[]"]
+    res = taichi_chaff.run("aircraft_0p8ma", overrides=small)
+    assert res.scenario.carrier.mach == 0.8 and res.scenario.name != load_scenario(None).name
+    pred = taichi_chaff.predict("sled_0p7ma", members=4, overrides=small)
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err == ""
+    ds = pred.to_xarray()
+    assert list(ds["quantile"].values) == [0.05, 0.25, 0.5, 0.75, 0.95]
+    top = np.quantile(pred.values["x_len"], 0.95, axis=0)
+    assert np.array_equal(ds["x_len"].sel(quantile=0.95).values, top)
+    assert ds["x_len_members"].shape == (4, 3)
+
+
+def test_help_lists_the_public_names_only():
+    text = pydoc.render_doc(taichi_chaff, renderer=pydoc.plaintext)
+    funcs = re.findall(r"^    (\w+)\(", text.split("FUNCTIONS")[1], re.M)
+    assert set(funcs) == {"calibrate", "compare", "open_run", "predict", "render", "run", "sweep"}
+    tree = text.split("CLASSES")[1].split("    class ")[0]
+    classes = re.findall(r"^ +taichi_chaff\.[\w.]+\.(\w+)\b", tree, re.M)
+    assert set(classes) == {"ConfigError", "Fit", "Prediction", "RunResult", "RunWarning", "UserError"}
+    for name in ("run", "predict", "sweep", "calibrate", "compare", "render"):
+        fn = getattr(taichi_chaff, name)
+        assert fn.__doc__ and "kwargs" not in str(pydoc.inspect.signature(fn)), name
