@@ -11,6 +11,10 @@ import os
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 os.environ.setdefault("TI_LOG_LEVEL", "error")
+# OpenCV's and its FFmpeg's own messages (a file that is no video, a codec missing): what
+# they mean reaches the user as the project's one line
+os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
 
 from taichi_chaff.errors import ConfigError, RunWarning, UserError  # noqa: E402
 from taichi_chaff.version import __version__  # noqa: E402

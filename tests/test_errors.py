@@ -3,6 +3,7 @@
 counts the bytes of the real fields."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -304,3 +305,17 @@ def test_inputs_above_10_mb_are_refused_at_once(capsys, tmp_path, make, args, mu
 def test_yaml_errors_give_line_and_column(capsys, tmp_path, text, where):
     (tmp_path / "s.yaml").write_text(text)
     assert_one_line(*run_cli(capsys, ["run", str(tmp_path / "s.yaml")]), where)
+
+
+def test_a_text_file_named_mkv_is_only_the_projects_line(tmp_path):
+    """OpenCV's and FFmpeg's own messages are not shown: one line, exit 2, nothing written."""
+    (tmp_path / "fake.mkv").write_text("not a video\n" * 100)
+    (tmp_path / "cam.yaml").write_text("range_m: 500\nfocal_length_m: 0.05\npixel_pitch_m: 1.5e-5\n"
+                                       "frame_rate_hz: 100\n")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("OPENCV_")}
+    res = subprocess.run([sys.executable, "-m", "taichi_chaff.cli", "compare", "fake.mkv", "--camera",
+                          "cam.yaml", "-o", "cmp"], cwd=tmp_path, capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert res.returncode == 2
+    assert res.stderr == "taichi-chaff: error: fake.mkv: OpenCV cannot read any frame of this video\n"
+    assert not (tmp_path / "cmp").exists()
