@@ -4,8 +4,12 @@
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -54,9 +58,10 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
             if not is_finite(st):
                 raise FloatingPointError(f"non-finite chaff state at t = {sim.time:.4f} s "
                                          "(reduce time.dt_s or raise rotation.substeps)")
-            for o in outputs:
-                if step in o.steps:
-                    o.observe(step, sim.time, st)
+            with _stops_deferred():  # every output gets this time, or none
+                for o in outputs:
+                    if step in o.steps:
+                        o.observe(step, sim.time, st)
             if _all_grounded(sc, r, step, st):
                 warnings.warn(f"the whole cloud is on the ground at t = {sim.time:.3f} s: the run "
                               "stopped there (time.stop_when_grounded)", RunWarning, stacklevel=2)
@@ -70,6 +75,28 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
     intensity, frames = read_outputs(out, sc) if out is not None else ({}, {})
     return RunResult(sc, ext, r.snapshots, out, interrupted, time.perf_counter() - r.t0,
                      np.array(r.snapshot_times), intensity, frames, r.provenance)
+
+
+STOPS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+@contextmanager
+def _stops_deferred() -> Iterator[None]:
+    """A stop signal (Ctrl-C, SIGTERM, SIGHUP) that arrives in the block takes effect at its
+    end, raised again with the handlers as they were (in the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in STOPS
+                if signal.getsignal(s) not in (signal.SIG_IGN, None)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    for s in dict.fromkeys(caught):
+        signal.raise_signal(s)
 
 
 def _all_grounded(sc: Scenario, r: Run, step: int, st: CloudState) -> bool:
