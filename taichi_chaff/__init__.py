@@ -8,6 +8,8 @@ over the embedded sled scenario, or None for that scenario.
 """
 
 import os
+import sys
+import types
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 os.environ.setdefault("TI_LOG_LEVEL", "error")
@@ -34,3 +36,22 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(__all__)
+
+
+class _Package(types.ModuleType):
+    """The package, whose ``render`` is the API's function even once the subpackage of the
+    same name is imported (which sets the attribute; it is found by its full name in
+    ``sys.modules``, as ``from taichi_chaff.render.frames import ...`` finds it)."""
+
+    @property
+    def render(self):
+        from taichi_chaff.api import render
+
+        return render
+
+    @render.setter
+    def render(self, value) -> None:
+        pass
+
+
+sys.modules[__name__].__class__ = _Package

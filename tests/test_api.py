@@ -120,3 +120,10 @@ def test_help_lists_the_public_names_only():
     for name in ("run", "predict", "sweep", "calibrate", "compare", "render"):
         fn = getattr(taichi_chaff, name)
         assert fn.__doc__ and "kwargs" not in str(pydoc.inspect.signature(fn)), name
+
+
+def test_render_stays_the_function_once_the_render_subpackage_is_imported():
+    import taichi_chaff.render.renderer  # noqa: F401 - sets the package's attribute `render`
+    from taichi_chaff.render.radiometry import inband_radiance  # noqa: F401 - still importable
+
+    assert callable(taichi_chaff.render) and taichi_chaff.render.__name__ == "render"
