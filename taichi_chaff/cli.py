@@ -212,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("scenario", nargs="?", type=_scenario, help=SCENARIO)
     pr.add_argument("--members", type=int, default=32,
                     help="ensemble members, >= 2 (a Latin hypercube over the uncertain inputs); "
-                         "below 20 the 5-95 % band is rough")
+                         "below 20 the outer quantiles of the band are rough")
     pr.add_argument("--measured", help="CSV with t, x_len, y_len[, z_len] (s, m) to compare with the band")
     pr.add_argument("--measured-camera", metavar="NAME",
                     help="with --images: compare --measured with the extents measured in this "

@@ -179,7 +179,7 @@ ERROR_CASES = {
     "malformed-set": (["--set", "chaff.count"], ["chaff.count"]),
     "invalid-yaml": (["bad.yaml"], ["bad.yaml"]),
     "top-level-not-mapping": (["list.yaml"], ["list.yaml"]),
-    "mach-and-speed": (["--set", "carrier.speed_m_s=250"], ["carrier"]),
+    "mach-and-speed": (["--set", "carrier={mach: 0.7, speed_m_s: 250}"], ["carrier"]),
     "interval-not-multiple-of-dt": (["--set", "time.output_interval_s=0.00007"],
                                     ["time.output_interval_s"]),
     # 5e7 chaffs for 600 s: ~21 GiB of state and ~1e14 bytes of snapshots, so the
