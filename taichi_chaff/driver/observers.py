@@ -18,6 +18,7 @@ import csv
 import datetime as dt
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from taichi_chaff.driver.extents import COLUMNS, extents_row
 from taichi_chaff.driver.jobs import PlotWorker
 from taichi_chaff.driver.rundir import SNAPSHOT_FIELDS, provenance
 from taichi_chaff.driver.schedule import Schedule
+from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.scenario.schema import Scenario
 
@@ -46,6 +48,8 @@ class Run:
     threads: int | None = None
     rows: list[dict] = field(default_factory=list)  # extents rows at the output times
     snapshots: list[CloudState] = field(default_factory=list)
+    snapshot_times: list[float] = field(default_factory=list)
+    provenance: dict | None = None  # provenance.json, once written
     device: str = ""  # the arch Taichi runs on
     steps_done: int = 0
     started: dt.datetime = field(default_factory=lambda: dt.datetime.now(dt.timezone.utc))
@@ -98,10 +102,18 @@ class RunDirectory(Output):
 
     def __init__(self, run: Run):
         self.run = run
-        run.out.mkdir(parents=True, exist_ok=run.out.is_dir() and not any(run.out.iterdir()))
-        (run.out / "plots").mkdir()
-        with open(run.out / "config.yaml", "w", encoding="utf-8") as fh:
+        taken = ConfigError(f"-o {run.out}: holds the files of another run or process (taken "
+                            "since it was checked); choose a new or empty directory")
+        if run.out.is_dir() and any(run.out.iterdir()):
+            raise taken
+        run.out.mkdir(parents=True, exist_ok=True)
+        try:  # made exclusively: of two runs given the same new or empty directory, one wins
+            fh = open(run.out / "config.yaml", "x", encoding="utf-8")
+        except FileExistsError:
+            raise taken from None
+        with fh:
             yaml.safe_dump(run.scenario.resolved(), fh, sort_keys=False)
+        (run.out / "plots").mkdir()
 
     def close(self, interrupted):
         r = self.run
@@ -110,6 +122,7 @@ class RunDirectory(Output):
                           time.perf_counter() - r.t0, r.steps_done, interrupted)
         with open(r.out / "provenance.json", "w", encoding="utf-8") as fh:
             json.dump(info, fh, indent=2)
+        r.provenance = info
 
 
 class Extents(Output):
@@ -147,6 +160,7 @@ class KeptSnapshots(Output):
 
     def observe(self, step, t, state):
         self.run.snapshots.append(state)
+        self.run.snapshot_times.append(t)
 
 
 class SnapshotFile(Output):
@@ -231,7 +245,7 @@ class Intensity(Output):
         from taichi_chaff.render.renderer import INTENSITY_COLUMNS, Radiometry
 
         self.run, self.due, self.steps = run, run.frames, frozenset(run.frames)
-        self.radiometry = Radiometry(run.scenario)
+        self.radiometry, self.columns = Radiometry(run.scenario), INTENSITY_COLUMNS
         names = [cam.name for cam in run.scenario.cameras]
         self.rows: dict[str, list[dict]] = {name: [] for name in names}
         self._fh = {name: open(run.out / f"intensity_{name}.csv", "w", newline="", encoding="utf-8")
@@ -252,8 +266,15 @@ class Intensity(Output):
     def close(self, interrupted):
         for fh in self._fh.values():
             fh.close()
+        for name, rows in self.rows.items():
+            if rows and not any(row["in_view"] for row in rows):
+                warnings.warn(f"camera {name}: no foil was in its field of view at any of its "
+                              f"{len(rows)} frames (check its position_m and look_at_m)", RunWarning,
+                              stacklevel=2)
         if self.run.plots and any(self.rows.values()):
-            self.run.plot_worker().submit("intensity_plot", self.rows,
+            columns = {name: {c: [row[c] for row in rows] for c in self.columns}
+                       for name, rows in self.rows.items()}
+            self.run.plot_worker().submit("intensity_plot", columns,
                                           self.run.out / "plots" / "intensity.png")
 
 

@@ -4,8 +4,12 @@
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
-from dataclasses import dataclass, field
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -13,31 +17,14 @@ import numpy as np
 from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.driver.observers import Output, Run, is_finite
 from taichi_chaff.driver.resources import check_resources
+from taichi_chaff.driver.result import RunResult, read_outputs
 from taichi_chaff.driver.schedule import schedule
+from taichi_chaff.errors import RunWarning
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.physics.packets import launch
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
 from taichi_chaff.scenario.schema import Scenario
-
-
-@dataclass
-class RunResult:
-    scenario: Scenario
-    extents: dict[str, np.ndarray]  # columns of extents.csv
-    snapshots: list[CloudState] = field(default_factory=list)  # one per output time
-    run_dir: Path | None = None
-    interrupted: bool = False
-    wall_time_s: float = 0.0
-
-    @property
-    def times(self) -> np.ndarray:
-        return self.extents["t"]
-
-    def at(self, t: float) -> dict[str, float]:
-        """Extents row nearest to time t."""
-        k = int(np.argmin(np.abs(self.times - t)))
-        return {c: float(self.extents[c][k]) for c in COLUMNS}
 
 
 def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cpu",
@@ -72,16 +59,52 @@ def run(scenario=None, out_dir: str | os.PathLike | None = None, arch: str = "cp
             if not is_finite(st):
                 raise FloatingPointError(f"non-finite chaff state at t = {sim.time:.4f} s "
                                          "(reduce time.dt_s or raise rotation.substeps)")
-            for o in outputs:
-                if step in o.steps:
-                    o.observe(step, sim.time, st)
+            with _stops_deferred():  # every output gets this time, or none
+                for o in outputs:
+                    if step in o.steps:
+                        o.observe(step, sim.time, st)
+            if _all_grounded(sc, r, step, st):
+                warnings.warn(f"the whole cloud is on the ground at t = {sim.time:.3f} s: the run "
+                              "stopped there (time.stop_when_grounded)", RunWarning, stacklevel=2)
+                break
     except KeyboardInterrupt:
         interrupted = True
     finally:
         sim.close()
         _close_all(outputs, interrupted, r)
     ext = {c: np.array([row[c] for row in r.rows]) for c in COLUMNS}
-    return RunResult(sc, ext, r.snapshots, out, interrupted, time.perf_counter() - r.t0)
+    intensity, frames = read_outputs(out, sc) if out is not None else ({}, {})
+    return RunResult(sc, ext, r.snapshots, out, interrupted, time.perf_counter() - r.t0,
+                     np.array(r.snapshot_times), intensity, frames, r.provenance)
+
+
+STOPS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+@contextmanager
+def _stops_deferred() -> Iterator[None]:
+    """A stop signal (Ctrl-C, SIGTERM, SIGHUP) that arrives in the block takes effect at its
+    end, raised again with the handlers as they were (in the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in STOPS
+                if signal.getsignal(s) not in (signal.SIG_IGN, None)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    for s in dict.fromkeys(caught):
+        signal.raise_signal(s)
+
+
+def _all_grounded(sc: Scenario, r: Run, step: int, st: CloudState) -> bool:
+    """Whether the run stops early at ``step``: an output time before the last, with
+    ``time.stop_when_grounded`` and every foil on the ground."""
+    return (sc.time.stop_when_grounded and sc.ground.enabled and step in r.schedule.outputs
+            and step < r.schedule.last and bool(np.all(st.grounded)))
 
 
 def _close_all(outputs: list[Output], interrupted: bool, r: Run) -> None:

@@ -35,7 +35,7 @@ from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.errors import ConfigError, UserError
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_dir
-from taichi_chaff.scenario.load import load_scenario, load_yaml
+from taichi_chaff.scenario.load import key_takes_integers, load_scenario, load_yaml
 from taichi_chaff.scenario.schema import Scenario
 
 # The scheduler of a LocalCluster gives a member whose worker died one more try (as
@@ -43,6 +43,8 @@ from taichi_chaff.scenario.schema import Scenario
 # that a worker's death counts against its own member only.
 LOCAL_SCHEDULER = {"distributed.scheduler.allowed-failures": 1,
                    "distributed.scheduler.worker-saturation": 1.0}
+# Members run to the end, so that their extents share the output times of the merged set.
+ALIGNED = ("time.stop_when_grounded=false",)
 FORKSERVER = {"distributed.worker.multiprocessing-method": "forkserver"}
 
 
@@ -67,7 +69,13 @@ def parse_vary(item: str) -> tuple[str, list]:
             raise ConfigError(f"--vary {key}: lo:hi:n must be numbers") from None
         if n < 1 or n != int(n):
             raise ConfigError(f"--vary {key}: n must be a positive integer")
-        return key, [float(v) for v in np.linspace(lo, hi, int(n))]
+        values = [float(v) for v in np.linspace(lo, hi, int(n))]
+        if key_takes_integers(key):
+            if bad := [v for v in values if v != round(v)]:
+                raise ConfigError(f"--vary {key}={raw}: {bad[0]:g} is not an integer, which {key} "
+                                  "must be (choose lo, hi and n with whole steps)")
+            values = [int(round(v)) for v in values]
+        return key, values
     return key, [load_yaml(v, f"--vary {key}") for v in raw.split(",")]
 
 
@@ -93,8 +101,10 @@ def run_member(base: dict, member: Member, out: str, arch: str = "cpu") -> int:
     """Run one member (inside a worker: it starts its own Taichi) and write its CSV."""
     from taichi_chaff.driver.runner import run
 
-    res = run(base, overrides=list(member.overrides) + [f"seed={member.seed}"], arch=arch,
+    res = run(base, overrides=list(member.overrides) + [f"seed={member.seed}", *ALIGNED], arch=arch,
               threads=1, keep_snapshots=False, plots=False)
+    if res.interrupted:  # a stopped member is not done: it runs again on resuming
+        raise KeyboardInterrupt
     write_member(out, member.index, {c: res.extents[c] for c in COLUMNS})
     return member.index
 

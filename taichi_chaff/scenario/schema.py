@@ -46,6 +46,7 @@ class Wake(_Strict):
     (docs/model.md, "The carrier's wake"). Off unless a drag is given: the paper does not
     give the sled's."""
 
+    ONE_OF: ClassVar = (("drag_area_m2", "drag_n"),)  # one replaces the other in an overlay
     enabled: bool = False
     drag_area_m2: Annotated[float, Field(gt=0, le=1000, description=(
         "C_D A of the carrier, m^2 (or drag_n)"))] | None = None
@@ -67,6 +68,7 @@ class Wake(_Strict):
 
 
 class Carrier(_Strict):
+    ONE_OF: ClassVar = (("mach", "speed_m_s"),)  # one replaces the other in an overlay
     mach: Annotated[float, Field(ge=0, le=3)] | None = None
     speed_m_s: Annotated[float, Field(ge=0, le=1500)] | None = None
     direction: Vec3 = (1.0, 0.0, 0.0)
@@ -282,6 +284,8 @@ class Time(_Strict):
     rtol: Annotated[float, Field(ge=1e-9, le=0.1)] | None = Field(1.0e-4, description=(
         "local error tolerance of each chaff's adaptive steps; null: fixed steps of dt_s"))
     dt_max_s: Annotated[float, Field(gt=0, le=0.1, description="largest adaptive step")] = 1.0e-3
+    stop_when_grounded: bool = Field(True, description=(
+        "stop at the first output time where the whole cloud is on the ground (extents.csv ends there)"))
 
     @field_validator("output_interval_s")
     @classmethod
