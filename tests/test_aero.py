@@ -66,9 +66,11 @@ def test_table1_reproduced(source, col):
         assert xf_c * CHORD_M == pytest.approx(row[4 + col], rel=TABLE1_REL_TOL)
 
 
-def test_flat_plate_law_matches_table1_at_20_deg():
-    # cx = cx0 + cy tan(alpha) with the measured cy gives the measured cx within 0.01
-    assert CX0 + 0.809 * math.tan(math.radians(20.0)) == pytest.approx(0.304, abs=0.01)
+def test_flat_plate_law_holds_in_the_table_at_20_deg():
+    """The constructed table's cx at 20 deg is the flat-plate law cx0 + cy tan(alpha) on its
+    own cy (a force normal to the plate), within 0.01."""
+    cx, cy, _ = build_default_table("exp").lookup(0.6, 20.0, 90.0)
+    assert cx == pytest.approx(CX0 + cy * math.tan(math.radians(20.0)), abs=0.01)
 
 
 def test_stall(default):

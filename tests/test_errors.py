@@ -138,10 +138,15 @@ def test_huge_cloud_is_refused_naming_chaff_count(monkeypatch):
         resources.check_resources(sc, None, False, 1)
 
 
-def test_unknown_free_memory_skips_the_memory_check(monkeypatch):
+def test_unknown_free_memory_skips_the_memory_check_only(monkeypatch, tmp_path):
+    """A cloud that no memory holds passes when the free memory is unknown; the disk is
+    still checked."""
     sc = load_scenario(None, ["chaff.count=50000000", "cameras=[]"])
     monkeypatch.setattr(resources, "available_memory", lambda: None)
     resources.check_resources(sc, None, True, 10)
+    monkeypatch.setattr(resources, "_free_disk", lambda path: 10**6)
+    with pytest.raises(ConfigError, match=r"^output\.snapshots: "):
+        resources.check_resources(sc, tmp_path / "out", True, 10)
 
 
 def test_snapshots_larger_than_the_disk_are_refused(monkeypatch, tmp_path):
