@@ -9,6 +9,7 @@ asking for a report, exit code 1.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from contextlib import nullcontext
@@ -344,8 +345,15 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
+    from taichi_chaff.heartbeat import Heartbeat, wanted
+
     if args.duration is not None and not args.run:
         raise ConfigError("--duration applies to --run only")
+    with Heartbeat("bench") if wanted(args.quiet) else nullcontext():
+        return _bench(args)
+
+
+def _bench(args) -> int:
     if args.render:
         from taichi_chaff.ops.bench_render import bench_render
 
@@ -443,7 +451,10 @@ def _cmd_compare(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from taichi_chaff.heartbeat import NOTES_ENV
+
     args = build_parser().parse_args(argv)
+    os.environ[NOTES_ENV] = "0" if args.quiet else "1"
     if getattr(args, "threads", None) is not None and args.threads < 1:
         print("taichi-chaff: error: --threads: must be >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT

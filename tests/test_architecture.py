@@ -12,14 +12,17 @@ ALLOWED = {
     "version": set(),
     "outdir": {"errors"},
     "pipes": set(),
-    "runtime": {"errors"},
+    "heartbeat": set(),
+    "runtime": {"errors", "heartbeat"},
     "kernels": set(),
     "scenario": {"errors"},
     "physics": {"errors", "runtime", "kernels", "scenario"},
     "render": {"errors", "pipes", "runtime", "kernels", "scenario", "physics.atmosphere"},
-    "driver": {"errors", "outdir", "pipes", "runtime", "version", "scenario", "physics", "render"},
+    "driver": {"errors", "outdir", "pipes", "heartbeat", "runtime", "version", "scenario", "physics",
+               "render"},
     "footage": {"errors", "outdir", "runtime", "scenario", "render"},
-    "ops": {"errors", "outdir", "runtime", "kernels", "scenario", "physics", "render", "driver", "footage"},
+    "ops": {"errors", "outdir", "heartbeat", "runtime", "kernels", "scenario", "physics", "render", "driver",
+            "footage"},
 }
 
 

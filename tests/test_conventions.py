@@ -149,7 +149,7 @@ def test_bench_sizes_apply_to_every_section(capsys, timed, args, step, grid):
 def test_quiet_leaves_out_progress_and_table(capsys, tmp_path):
     rc, out, err = run_cli(capsys, ["run", *TINY, "-o", str(tmp_path / "loud")])
     assert rc == 0, err
-    assert "simulating" in err and "cloud extents" in out
+    assert "cloud extents" in out  # without a terminal the bar is a line every 10 s (test_heartbeat)
     for where, args in (("before", ["-q", "run"]), ("after", ["run", "--quiet"])):
         rc, out, err = run_cli(capsys, [*args, *TINY, "-o", str(tmp_path / where)])
         assert rc == 0, err

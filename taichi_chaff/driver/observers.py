@@ -28,6 +28,7 @@ from taichi_chaff.driver.extents import COLUMNS, extents_row
 from taichi_chaff.driver.jobs import PlotWorker
 from taichi_chaff.driver.rundir import SNAPSHOT_FIELDS, provenance
 from taichi_chaff.driver.schedule import Schedule
+from taichi_chaff.heartbeat import Heartbeat, wanted
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.scenario.schema import Scenario
 
@@ -258,7 +259,8 @@ class Intensity(Output):
 
 
 class Progress(Output):
-    """A progress bar on stderr, advanced at the output times."""
+    """A progress bar on stderr, advanced at the output times; without a terminal, a plain
+    line every 10 s (``taichi_chaff.heartbeat``)."""
 
     @classmethod
     def make(cls, run):
@@ -269,17 +271,25 @@ class Progress(Output):
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
         self.steps = run.schedule.outputs
+        self.duration = run.scenario.time.duration_s
+        self.plain = Heartbeat("simulating") if wanted() else None
         self.bar = Progress(TextColumn("simulating"), BarColumn(),
                             TextColumn("{task.percentage:>5.1f}%"), TimeRemainingColumn(),
-                            console=Console(stderr=True))
+                            console=Console(stderr=True), disable=self.plain is not None)
         self.bar.start()
-        self.task = self.bar.add_task("run", total=max(run.schedule.last, 1))
+        self.total = max(run.schedule.last, 1)
+        self.task = self.bar.add_task("run", total=self.total)
+        self.observe(0, 0.0, None)
 
     def observe(self, step, t, state):
         self.bar.update(self.task, completed=step)
+        if self.plain is not None:
+            self.plain.status(f"t = {t:.3f} of {self.duration:g} s ({100.0 * step / self.total:.1f}%)")
 
     def close(self, interrupted):
         self.bar.stop()
+        if self.plain is not None:
+            self.plain.close()
 
 
 class Plots(Output):

@@ -127,8 +127,12 @@ class Simulation:
         self.every = sc.interference.every_steps
         self.dense_steps = int(np.ceil(sc.interference.every_step_until_s / sc.time.dt_s - 1e-9))
         self.interference = interference
+        self.wake_args = ()
         if interference:
             self._set_interference()
+        f = self.fields.pos.snode.ptr  # Taichi's cache keys hold the fields' ids
+        self.first = rt.first_launch("step", (key, self.terms, self.wake_args[1:], f.id,
+                                              f.get_snode_tree_id()))
 
     def _make_fields(self, key):
         n, coef_shape, damp_shape, grid_size, packets = key
@@ -193,7 +197,8 @@ class Simulation:
     def refresh(self) -> None:
         """Refresh the interference factors now, from the current state."""
         if self.interference:
-            self.wakes.refresh(*self.wake_args)
+            with self.first.launch("refresh"):
+                self.wakes.refresh(*self.wake_args)
 
     def _refresh_step(self, k: int) -> None:
         self.wakes.refresh_step(*self.wake_args, k, self.terms)
@@ -263,9 +268,11 @@ class Simulation:
             if self.wake is not None:
                 self.fields.clock[None] = self.steps * self.scenario.time.dt_s
             if refresh:
-                self._refresh_step(k)
+                with self.first.launch("refresh_step"):
+                    self._refresh_step(k)
             else:
-                self.fields.step(k, self.terms)
+                with self.first.launch("step"):
+                    self.fields.step(k, self.terms)
             done += k
             self.steps += k
         self.time = self.steps * self.scenario.time.dt_s

@@ -221,11 +221,16 @@ class Renderer(Radiometry):
                                 [c.background for c in cams])
         self.carrier = CarrierSignature(sc, self.air_k) if sc.carrier.signature.enabled else None
         self.drawn = 0  # frames drawn so far: the stamp of the tiles drawn in a frame
+        f = self.stack.acc.snode.ptr  # Taichi's cache keys hold the fields' ids
+        self.first = rt.first_launch("render", (
+            tuple((c.cam.resolution, c.psf.shape, c.fixed, c.noise) for c in cams),
+            sc.scene.occlusion, f.id, f.get_snode_tree_id()))
         for i, c in self.cams.items():
             if c.fixed:
                 fp = c.cam.detector.fixed_pattern
-                self.stack.draw_fixed_pattern(self.slot[i], i, fp.gain_rms, fp.offset_rms_counts,
-                                              *self.seed)
+                with self.first.launch("fixed_pattern"):
+                    self.stack.draw_fixed_pattern(self.slot[i], i, fp.gain_rms, fp.offset_rms_counts,
+                                                  *self.seed)
 
     def floor_counts(self, index: int) -> int:
         """Counts of the darkest background pixel without noise: the preview's black level."""
@@ -256,6 +261,10 @@ class Renderer(Radiometry):
         launch (t < 0) the chaffs are in the launcher's tube and not drawn."""
         pos = np.ascontiguousarray(pos, dtype=self.rt.np_float)
         axes = np.ascontiguousarray(triad, dtype=self.rt.np_float)
+        with self.first.launch("frames"):
+            return self._frames(pos, axes, t, cameras)
+
+    def _frames(self, pos, axes, t, cameras):
         temp = burn_temperature(t, self.burn, self.air_k)
         occlude = self.scenario.scene.occlusion
         out = {}
