@@ -168,7 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = _command(sub, "bench", "chaff-steps (or, with --render, frames) per second, as JSON",
                  "taichi-chaff bench --sizes 1e3,1e4 --steps 10 > bench.json",
                  "taichi-chaff bench --grid --sizes 1e4,1e5",
-                 "taichi-chaff bench --render --sizes 1e3,1e5")
+                 "taichi-chaff bench --render --sizes 1e3,1e5",
+                 "taichi-chaff bench --compile > compile.json")
     b.add_argument("--sizes", type=_sizes,
                    help="chaff counts, for every section (default: 1e3,1e4,1e5,1e6 for the step, "
                         "1e4,1e5,1e6 for the neighbour search; with --render 1e3,1e5,1e6)")
@@ -177,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="time the thermal-imager renderer (640 x 512 frames) instead")
     only.add_argument("--grid", action="store_true",
                       help="time only the neighbour search (grid against brute force and warp)")
+    only.add_argument("--compile", action="store_true",
+                      help="time the wait for compiled kernels: the default run from an empty kernel "
+                           "cache and again, new chaff counts and the physical preset (minutes)")
     only.add_argument("--run", action="store_true",
                       help="time the sled simulation (0.2 s, or --duration) at each size (default "
                            "1e3,1e4,1e5), "
@@ -354,7 +358,11 @@ def _cmd_bench(args) -> int:
 
 
 def _bench(args) -> int:
-    if args.render:
+    if args.compile:
+        from taichi_chaff.ops.bench_compile import bench_compile
+
+        bench_compile(arch=args.arch, threads=args.threads)
+    elif args.render:
         from taichi_chaff.ops.bench_render import bench_render
 
         bench_render(args.sizes, arch=args.arch, threads=args.threads)
