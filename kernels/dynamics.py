@@ -24,6 +24,18 @@ LN2 = 0.6931471805599453
 # bounds of the step's change per step; velocity floor of the error scale, m/s.
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
 V_FLOOR = 1.0
+# Capacity classes of the fields: MIN_CAPACITY chaffs, then each GROWTH times the last
+MIN_CAPACITY, GROWTH = 1 << 14, 4
+
+
+def capacity(n: int) -> int:
+    """The chaffs a field set holds for n live ones. The kernels loop over the live count
+    (``params.n``), so every n of a class runs the kernels compiled for it, which Taichi's
+    offline cache keeps from one process to the next (docs/performance.md, "Compilation")."""
+    c = MIN_CAPACITY
+    while c < n:
+        c *= GROWTH
+    return c
 
 
 @ti.func
@@ -55,17 +67,19 @@ def damped(w, hh, acc, kd, terms: ti.template()):
 
 @ti.data_oriented
 class ChaffFields:
-    """SoA state of N chaffs plus the coefficient and damping tables, and the step
-    kernel, typed by the runtime ``rt`` (taichi_chaff.runtime.Runtime)."""
+    """SoA state of up to ``cap`` chaffs (``capacity``; the first ``params.n`` live) plus
+    the coefficient and damping tables, and the step kernel, typed by the runtime ``rt``
+    (taichi_chaff.runtime.Runtime)."""
 
-    def __init__(self, rt, n: int, coef_shape, damp_shape, packets: bool = False):
-        self.rt, self.n = rt, n
+    def __init__(self, rt, cap: int, coef_shape, damp_shape, packets: bool = False):
+        self.rt, self.capacity = rt, cap
+        n = cap
         dtype = rt.float
         # Scalars of one simulation, in a 0-d struct field written once (``params``), which
         # each chaff copies into registers: an argument is packed anew at every launch,
         # 0.07-0.56 ms here (docs/performance.md, "Kernel launches").
         members = dict(
-            dt=float, nsub=ti.i32, rho=float, sound=float, wind=rt.vec3, gravity=rt.vec3,
+            n=ti.i32, dt=float, nsub=ti.i32, rho=float, sound=float, wind=rt.vec3, gravity=rt.vec3,
             mass=float, side_a=float, side_b=float, inertia=rt.vec3, cp_sign=float,
             damping_scale=float, ground_h=float, tab_origin=rt.vec3, tab_step=rt.vec3,
             rtol=float, dt_max=float, dt_min=float, rate_length=float,
@@ -436,7 +450,7 @@ class ChaffFields:
         nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md); with packets, then
         release the foils they shed. Top-level loops of the kernel that calls it."""
         ti.loop_config(block_dim=32)  # small blocks: a 1000-chaff cloud still fills every core
-        for i in self.pos:
+        for i in range(self.params[None].n):
             p = self.params[None]
             x, v, q, w = self.pos[i], self.vel[i], self.quat[i], self.omega[i]
             g = self.grounded[i]

@@ -59,27 +59,42 @@ class HashGrid:
     contend, so the serial build was faster at every N up to 1e6 on 2 cores
     (docs/performance.md). The layout is the same either way."""
 
-    def __init__(self, n: int, table_size: int, dtype=float, serial: bool | None = None):
-        self.n = n
+    def __init__(self, n: int, table_size: int, dtype=float, serial: bool | None = None,
+                 capacity: int | None = None, table_capacity: int | None = None):
+        table_bits(table_size)
         if serial is None:
             serial = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
         self.serial = serial
-        self.table_size = table_size
-        self.bits = table_bits(table_size)
+        # The fields hold up to ``capacity`` points and ``table_capacity`` buckets; the
+        # loops run over the ``live`` points and the ``buckets`` in use (``resize``)
+        capacity, table_capacity = capacity or n, table_capacity or table_size
+        self.live = ti.field(ti.i32, shape=())
+        self.buckets = ti.field(ti.i32, shape=())
+        self.table_bits = ti.field(ti.i32, shape=())
         self.run_axis = ti.field(ti.i32, shape=())  # 0, 1, 2: the other two follow in order
         self.run_cells = ti.field(ti.i32, shape=())  # cells per cell size along the run axis
         self.axis_bits = ti.Vector.field(3, ti.i32, shape=())  # the table's bits per axis
         self.cell_lo = ti.Vector.field(3, ti.i32, shape=())  # range of the occupied cells
         self.cell_hi = ti.Vector.field(3, ti.i32, shape=())
-        self.cell = ti.Vector.field(3, ti.i32, shape=n)  # cell of each point, by id
-        self.bucket = ti.field(ti.i32, shape=n)
-        self.count = ti.field(ti.i32, shape=table_size)
-        self.start = ti.field(ti.i32, shape=table_size + 1)
-        self.entries = ti.field(ti.i32, shape=n)  # point ids, by bucket then id
+        self.cell = ti.Vector.field(3, ti.i32, shape=capacity)  # cell of each point, by id
+        self.bucket = ti.field(ti.i32, shape=capacity)
+        self.count = ti.field(ti.i32, shape=table_capacity)
+        self.start = ti.field(ti.i32, shape=table_capacity + 1)
+        self.entries = ti.field(ti.i32, shape=capacity)  # point ids, by bucket then id
         # In entry order; SoA, so that the distance tests of a span read three
         # contiguous arrays (faster than AoS at every N on the CPU).
-        self.sorted_pos = ti.Vector.field(3, dtype, shape=n, layout=ti.Layout.SOA)
+        self.sorted_pos = ti.Vector.field(3, dtype, shape=capacity, layout=ti.Layout.SOA)
+        self.resize(n, table_size)
         self.set_run_axis(0, 1)
+
+    def resize(self, n: int, table_size: int) -> None:
+        """Hold the first n points in a table of ``table_size`` buckets, within the fields'
+        capacity, from the next build on."""
+        bits = table_bits(table_size)
+        if n > self.entries.shape[0] or table_size > self.count.shape[0]:
+            raise ValueError(f"{n} points in {table_size} buckets exceed the grid's fields")
+        self.n, self.table_size, self.bits = n, table_size, bits
+        self.live[None], self.buckets[None], self.table_bits[None] = n, table_size, bits
 
     def fit_run_cells(self, run_cells: int) -> int:
         """``run_cells``, or as many as the table has bits for (4 buckets along each other
@@ -132,7 +147,7 @@ class HashGrid:
         bits = ti.Vector([2, 2, 2])
         while (1 << bits[0]) < 2 * k + 1:
             bits[0] += 1
-        for _ in range(self.bits - bits.sum()):
+        for _ in range(self.table_bits[None] - bits.sum()):
             a, lack = 0, need[0] - bits[0]
             for d in ti.static(range(1, 3)):
                 if need[d] - bits[d] > lack:
@@ -181,7 +196,7 @@ class HashGrid:
         self.cell_lo[None] = ti.Vector([2**31 - 1] * 3)
         self.cell_hi[None] = ti.Vector([-(2**31)] * 3)
         ti.loop_config(serialize=ti.static(self.serial))
-        for i in range(self.n):
+        for i in range(self.live[None]):
             c = self.cell_of(pos[i], inv_cell)
             self.cell[i] = c
             for a in ti.static(range(3)):
@@ -191,26 +206,26 @@ class HashGrid:
         for _ in range(1):
             self.layout()
         ti.loop_config(serialize=ti.static(self.serial))
-        for b in range(self.table_size):
+        for b in range(self.buckets[None]):
             self.count[b] = 0
         ti.loop_config(serialize=ti.static(self.serial))
-        for i in range(self.n):
+        for i in range(self.live[None]):
             b = self.hash(self.cell[i])
             self.bucket[i] = b
             ti.atomic_add(self.count[b], 1)
         ti.loop_config(serialize=True)
-        for b in range(self.table_size):
+        for b in range(self.buckets[None]):
             self.start[b + 1] = self.start[b] + self.count[b]
         ti.loop_config(serialize=ti.static(self.serial))
-        for b in range(self.table_size):
+        for b in range(self.buckets[None]):
             self.count[b] = 0
         ti.loop_config(serialize=ti.static(self.serial))
-        for i in range(self.n):
+        for i in range(self.live[None]):
             b = self.bucket[i]
             slot = ti.atomic_add(self.count[b], 1)
             self.entries[self.start[b] + slot] = i
         ti.loop_config(serialize=ti.static(self.serial))
-        for b in range(self.table_size):
+        for b in range(self.buckets[None]):
             lo, hi = self.start[b], self.start[b + 1]
             for e in range(lo + 1, hi):  # insertion sort by id: buckets are short
                 key = self.entries[e]
@@ -238,7 +253,7 @@ class HashGrid:
         per entry."""
         r2 = radius * radius
         k = self.run_cells[None]
-        for e in range(self.n):
+        for e in range(self.live[None]):
             x = self.sorted_pos[e]
             ce = self.cell[self.entries[e]]
             cnt = 0

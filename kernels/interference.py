@@ -112,10 +112,10 @@ class InterferenceStage:
         self.scans = ti.field(ti.i32, shape=())  # chaffs whose last pass queried the grid
         # Normals and grounded flags in the grid's entry order, gathered after each build,
         # so that the candidates of a query read contiguous memory, as its positions do
-        self.sorted_normal = ti.Vector.field(3, rt.float, shape=chaff.n, layout=ti.Layout.SOA)
-        self.sorted_grounded = ti.field(ti.i32, shape=chaff.n)
+        self.sorted_normal = ti.Vector.field(3, rt.float, shape=chaff.capacity, layout=ti.Layout.SOA)
+        self.sorted_grounded = ti.field(ti.i32, shape=chaff.capacity)
         # The wake that decided each chaff's last factor (``lead_wake``), -1 for none
-        self.lead = ti.field(ti.i32, shape=chaff.n)
+        self.lead = ti.field(ti.i32, shape=chaff.capacity)
         self.lead.fill(-1)
 
     def set_stack(self, axis: int, run_cells: int) -> None:
@@ -150,7 +150,7 @@ class InterferenceStage:
         """sorted_normal, sorted_grounded from the grid just built: a top-level loop, serial
         where the grid's build is (kernels/grid.py)."""
         ti.loop_config(serialize=ti.static(self.grid.serial))
-        for e in range(self.chaff.n):
+        for e in range(self.chaff.params[None].n):
             k = self.grid.entries[e]
             self.sorted_normal[e] = self.chaff.normal[k]
             self.sorted_grounded[e] = self.chaff.grounded[k]
@@ -338,7 +338,7 @@ class InterferenceStage:
         and lead wakes")."""
         chaff = self.chaff
         ti.loop_config(block_dim=32)  # small blocks: dense early clouds are uneven
-        for j in chaff.pos:
+        for j in range(chaff.params[None].n):
             p = self.params[None]
             ax = 1.0
             vr = chaff.vel[j] - chaff.air[j]

@@ -94,7 +94,7 @@ def release_pass(f: ti.template()):
     """The foils in packets: each whose rank the leader's shedding has reached starts at
     the face it left, in the leader's state; the others ride with the leader (grounded
     with it). A top-level loop, after the step's."""
-    for k in f.pos:
+    for k in range(f.params[None].n):
         if f.grounded[k] == IN_PACKET:
             lead = f.owner[k]
             p = f.params[None]

@@ -298,7 +298,7 @@ def sims():
 def kernel_factors(sim, st):
     sim.set_state(st)
     sim.refresh()
-    return sim.fields.ax.to_numpy(), sim.fields.ay.to_numpy()
+    return sim.read("ax"), sim.read("ay")
 
 
 SMOOTH_STRONGEST = ("interference.combine=strongest",)
@@ -448,7 +448,7 @@ def test_factors_follow_the_cloud_after_steps(sims):
     assert np.max(np.abs(now.triad()[:, :, 1] - st.triad()[:, :, 1])) > 0.05  # really turned
     sim.refresh()
     ref, _ = oracle(now, sim.scenario)
-    np.testing.assert_allclose(sim.fields.ax.to_numpy(), ref, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(sim.read("ax"), ref, rtol=0, atol=1e-6)
 
 
 def test_refresh_schedule_every_step_then_every_k(sims):
@@ -496,7 +496,7 @@ def test_lead_wakes_are_hints_that_change_no_factor(sims, overrides):
                 wakes.lead.from_numpy(np.arange(NK, dtype=np.int32))
             sim.refresh()
             assert sim.grid.run_cells[None] == 5, (name, leads)  # one layout: one order
-            got[leads] = sim.fields.ax.to_numpy(), wakes.scans[None]
+            got[leads] = sim.read("ax"), wakes.scans[None]
         ref = got["none"][0]
         for leads in ("last", "random", "self"):
             np.testing.assert_array_equal(got[leads][0], ref, err_msg=f"{name}, {leads} leads")
@@ -532,7 +532,7 @@ sc = load_scenario(None, [f"chaff.count={len(st.pos)}", *overrides])
 sim = Simulation(sc, threads=threads)
 sim.set_state(st)
 sim.refresh()
-np.save(out, np.stack([sim.fields.ax.to_numpy(), sim.fields.ay.to_numpy()]))
+np.save(out, np.stack([sim.read("ax"), sim.read("ay")]))
 print(json.dumps({"threads": ti.lang.impl.current_cfg().cpu_max_num_threads}))
 """
 
@@ -580,8 +580,8 @@ def test_switched_off_factors_stay_one(sims):
     assert sim.grid is None and sim.wakes is None and not sim.interference
     sim.set_state(random_cloud(15))
     sim.advance(2)
-    np.testing.assert_array_equal(sim.fields.ax.to_numpy(), 1.0)
-    np.testing.assert_array_equal(sim.fields.ay.to_numpy(), 1.0)
+    np.testing.assert_array_equal(sim.read("ax"), 1.0)
+    np.testing.assert_array_equal(sim.read("ay"), 1.0)
 
 
 def test_default_run_is_finite_and_interference_changes_the_extents():

@@ -311,7 +311,7 @@ def test_adaptive_grounded_chaffs_take_no_steps():
     sc = isolated("chaff.count=16", "ground.height_m=0.0", "time.rtol=1e-3")
     with Simulation(sc, state=st) as sim:
         sim.advance(100)
-        got, accepted = sim.state(), sim.fields.accepted.to_numpy()
+        got, accepted = sim.state(), sim.read("accepted")
     assert np.all(accepted[:4] == 0) and np.all(accepted[4:] > 0)
     for name in ("pos", "vel", "quat", "omega"):
         assert np.array_equal(getattr(got, name)[:4], getattr(st, name)[:4]), name

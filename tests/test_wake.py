@@ -133,7 +133,7 @@ def test_interference_in_the_wake_matches_brute_force():
     sim = Simulation(sc, state=st)
     sim.refresh()
     ax, ay = ReferenceStep(sc).interference(st, 0.0)
-    np.testing.assert_allclose(sim.fields.ax.to_numpy(), ax, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(sim.read("ax"), ax, rtol=1e-9, atol=1e-9)
     # relative to still air the flight directions differ, and so do the factors
     calm = ReferenceStep(scenario(f"chaff.count={n}", "interference.combine=product")).interference(st)
     assert np.max(np.abs(calm[0] - ax)) > 0.01

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from taichi_chaff import runtime
-from taichi_chaff.kernels.dynamics import ChaffFields
+from taichi_chaff.kernels.dynamics import ChaffFields, capacity
 from taichi_chaff.kernels.grid import HashGrid
 from taichi_chaff.kernels.interference import (
     BRANCH_PRINTED,
@@ -73,7 +73,8 @@ class Simulation:
 
     The device fields are this simulation's alone until ``close`` (or garbage
     collection) gives them back to the runtime's pool for the next simulation of the
-    same shape, which then skips the compilation.
+    same capacity class (``kernels.dynamics.capacity``), which then skips the compilation.
+    The fields hold the class's capacity; the first ``n`` entries are the chaffs.
     """
 
     def __init__(self, scenario: Scenario, arch: str = "cpu", threads: int | None = None,
@@ -86,9 +87,14 @@ class Simulation:
         damp = damping_rates(sc)
         self.terms = Terms.of(sc)
         interference = self.terms.interference
-        grid_size = table_size(sc.interference, sc.chaff.count) if interference else None
-        key = (sc.chaff.count, table.values.shape[:3], damp.shape[:2], grid_size, self.terms.packets)
+        self.n = n = sc.chaff.count
+        grid_size = table_size(sc.interference, n) if interference else None
+        cap = capacity(n)
+        grid_cap = max(grid_size, 2 * cap) if interference else None
+        key = (cap, table.values.shape[:3], damp.shape[:2], grid_cap, self.terms.packets)
         self.fields, self.grid, self.wakes = rt.lend(self, key, lambda: self._make_fields(key))
+        if interference:
+            self.grid.resize(n, grid_size)
         self.fields.ax.fill(1.0)
         self.fields.ay.fill(1.0)
         self.fields.coef.from_numpy(table.values.astype(self.np_dtype))
@@ -105,7 +111,7 @@ class Simulation:
         plate = self.terms.plate
         m_a = added_mass(atm.density_kg_m3, sc.chaff.side_a_m, sc.chaff.side_b_m)[0]
         self.fields.params[None] = self.fields.Params(
-            dt=sc.time.dt_s, nsub=sc.rotation.substeps, rho=atm.density_kg_m3,
+            n=n, dt=sc.time.dt_s, nsub=sc.rotation.substeps, rho=atm.density_kg_m3,
             sound=atm.sound_speed_m_s, wind=vec3(sc.atmosphere.wind_m_s),
             gravity=vec3(0.0, -G0, 0.0), mass=m, side_a=sc.chaff.side_a_m,
             side_b=sc.chaff.side_b_m,
@@ -135,12 +141,22 @@ class Simulation:
                                               f.get_snode_tree_id()))
 
     def _make_fields(self, key):
-        n, coef_shape, damp_shape, grid_size, packets = key
-        fields = ChaffFields(self.rt, n, coef_shape, damp_shape, packets)
-        if not grid_size:
+        cap, coef_shape, damp_shape, grid_cap, packets = key
+        fields = ChaffFields(self.rt, cap, coef_shape, damp_shape, packets)
+        if not grid_cap:
             return fields, None, None
-        grid = HashGrid(n, grid_size, self.rt.float)
+        grid = HashGrid(cap, grid_cap, self.rt.float, capacity=cap, table_capacity=grid_cap)
         return fields, grid, InterferenceStage(self.rt, fields, grid)
+
+    def _put(self, field, values: np.ndarray) -> None:
+        """The chaffs' values into a field of the capacity, the entries beyond them zero."""
+        full = np.zeros(field.shape + values.shape[1:], dtype=values.dtype)
+        full[:len(values)] = values
+        field.from_numpy(full)
+
+    def read(self, name: str) -> np.ndarray:
+        """The chaffs' values of the device field ``name`` (``kernels.dynamics.ChaffFields``)."""
+        return getattr(self.fields, name).to_numpy()[:self.n].copy()  # not a view: the rest is freed
 
     def close(self) -> None:
         """Give the device fields back to the runtime's pool; the simulation is unusable after."""
@@ -206,14 +222,14 @@ class Simulation:
     def set_state(self, st: CloudState, layout: PacketLayout | None = None) -> None:
         """Load a cloud state; with packets, in the packets of ``layout`` (None: every
         foil flies free)."""
-        f, d = self.fields, self.np_dtype
-        f.pos.from_numpy(st.pos.astype(d))
-        f.vel.from_numpy(st.vel.astype(d))
-        f.quat.from_numpy(st.quat.astype(d))
-        f.omega.from_numpy(st.omega.astype(d))
-        f.grounded.from_numpy(st.grounded.astype(np.int32))
-        f.normal.from_numpy(st.triad()[:, :, 1].astype(d))
-        f.air.from_numpy(self.air_velocity(st.pos, self.time).astype(d))
+        f, d, put = self.fields, self.np_dtype, self._put
+        put(f.pos, st.pos.astype(d))
+        put(f.vel, st.vel.astype(d))
+        put(f.quat, st.quat.astype(d))
+        put(f.omega, st.omega.astype(d))
+        put(f.grounded, st.grounded.astype(np.int32))
+        put(f.normal, st.triad()[:, :, 1].astype(d))
+        put(f.air, self.air_velocity(st.pos, self.time).astype(d))
         f.h.fill(self.scenario.time.dt_s)  # the first trial step of the adaptive stepping
         f.accepted.fill(0)
         f.rejected.fill(0)
@@ -225,34 +241,34 @@ class Simulation:
         if lay is None:
             lay = PacketLayout(owner=np.arange(n, dtype=np.int32), rank=np.zeros(n, np.int32),
                                size=np.ones(n, np.int32))
-        f.owner.from_numpy(lay.owner)
-        f.rank.from_numpy(lay.rank)
-        f.size.from_numpy(lay.size)
-        f.count.from_numpy(np.where(lay.rank == 0, lay.size, 0).astype(np.int32))
+        put = self._put
+        put(f.owner, lay.owner)
+        put(f.rank, lay.rank)
+        put(f.size, lay.size)
+        put(f.count, np.where(lay.rank == 0, lay.size, 0).astype(np.int32))
         f.shed.fill(0.0)
         f.faces.fill(0)
         packed = (lay.rank > 0) & (st.grounded == 0)
-        f.grounded.from_numpy(np.where(packed, IN_PACKET, st.grounded).astype(np.int32))
+        put(f.grounded, np.where(packed, IN_PACKET, st.grounded).astype(np.int32))
 
     def state(self) -> CloudState:
-        f = self.fields
-        grounded = f.grounded.to_numpy()
+        grounded = self.read("grounded")
         if self.terms.packets:  # a foil in a packet flies with it
             grounded = (grounded == 1).astype(np.int32)
-        return CloudState(pos=f.pos.to_numpy(), vel=f.vel.to_numpy(), quat=f.quat.to_numpy(),
-                          omega=f.omega.to_numpy(), grounded=grounded)
+        return CloudState(pos=self.read("pos"), vel=self.read("vel"), quat=self.read("quat"),
+                          omega=self.read("omega"), grounded=grounded)
 
     def packed(self) -> int:
         """Foils still in packets, their leaders included (0 without packets)."""
         if not self.terms.packets:
             return 0
-        count = self.fields.count.to_numpy()
+        count = self.read("count")
         return int(np.sum(count[count > 1]))
 
     def step_counts(self) -> tuple[int, int]:
         """Steps accepted and rejected over all chaffs since ``set_state``; with fixed steps,
         (0, 0)."""
-        return int(self.fields.accepted.to_numpy().sum()), int(self.fields.rejected.to_numpy().sum())
+        return int(self.read("accepted").sum()), int(self.read("rejected").sum())
 
     def advance(self, nsteps: int = 1) -> None:
         """Advance by ``nsteps`` steps of ``time.dt_s``; adaptive, each chaff spans the time
