@@ -491,9 +491,9 @@ def test_lead_wakes_are_hints_that_change_no_factor(sims, overrides):
             if leads == "none":
                 wakes.lead.fill(-1)
             elif leads == "random":
-                wakes.lead.from_numpy(rng.integers(-1, NK, NK).astype(np.int32))
+                sim.write(wakes.lead, rng.integers(-1, NK, NK).astype(np.int32))
             elif leads == "self":
-                wakes.lead.from_numpy(np.arange(NK, dtype=np.int32))
+                sim.write(wakes.lead, np.arange(NK, dtype=np.int32))
             sim.refresh()
             assert sim.grid.run_cells[None] == 5, (name, leads)  # one layout: one order
             got[leads] = sim.read("ax"), wakes.scans[None]

@@ -148,8 +148,8 @@ class Simulation:
         grid = HashGrid(cap, grid_cap, self.rt.float, capacity=cap, table_capacity=grid_cap)
         return fields, grid, InterferenceStage(self.rt, fields, grid)
 
-    def _put(self, field, values: np.ndarray) -> None:
-        """The chaffs' values into a field of the capacity, the entries beyond them zero."""
+    def write(self, field, values: np.ndarray) -> None:
+        """The chaffs' values into a device field of the capacity, the entries beyond them zero."""
         full = np.zeros(field.shape + values.shape[1:], dtype=values.dtype)
         full[:len(values)] = values
         field.from_numpy(full)
@@ -222,7 +222,7 @@ class Simulation:
     def set_state(self, st: CloudState, layout: PacketLayout | None = None) -> None:
         """Load a cloud state; with packets, in the packets of ``layout`` (None: every
         foil flies free)."""
-        f, d, put = self.fields, self.np_dtype, self._put
+        f, d, put = self.fields, self.np_dtype, self.write
         put(f.pos, st.pos.astype(d))
         put(f.vel, st.vel.astype(d))
         put(f.quat, st.quat.astype(d))
@@ -241,7 +241,7 @@ class Simulation:
         if lay is None:
             lay = PacketLayout(owner=np.arange(n, dtype=np.int32), rank=np.zeros(n, np.int32),
                                size=np.ones(n, np.int32))
-        put = self._put
+        put = self.write
         put(f.owner, lay.owner)
         put(f.rank, lay.rank)
         put(f.size, lay.size)
