@@ -8,12 +8,14 @@ TINY = ["--set", "chaff.count=8", "--set", "aero.enabled=false", "--set", "time.
         "--set", "cameras=[]"]
 
 
-def test_a_warm_cache_compiles_nothing(capsys):
+def test_a_warm_cache_compiles_nothing_at_any_count_of_a_class(capsys):
     report = bench_compile(plan={"tiny": [("cold", TINY), ("warm", TINY + ["--set", "chaff.count=9"]),
                                           ("again", TINY)]})
-    cold, warm = report["runs"]["cold"], report["runs"]["again"]
-    # the same variants are built both times (the step's among them), but only the first
-    # run compiles them into the cache
-    assert cold["variants"] == warm["variants"] > 0 and "step" in cold["first_launch_s"]
-    assert cold["cache_files_added"] > 0 and warm["cache_files_added"] == 0
+    cold, other, warm = (report["runs"][k] for k in ("cold", "warm", "again"))
+    # the same variants are built each time (the step's among them), but only the first
+    # run compiles them into the cache: another chaff count of the same capacity class
+    # (kernels.dynamics.capacity) finds them there
+    assert cold["variants"] == other["variants"] == warm["variants"] > 0
+    assert "step" in cold["first_launch_s"]
+    assert cold["cache_files_added"] > 0 and other["cache_files_added"] == warm["cache_files_added"] == 0
     assert capsys.readouterr().out.startswith("{")

@@ -46,13 +46,13 @@ def _run(tmp_path, name, *extra, cache):
 
 
 def test_compile_notice_only_when_kernels_compile(tmp_path):
-    """The notice comes first on stderr when the marker beside Taichi's cache lacks the
-    run's kernels, never with -q, and not once they are recorded."""
+    """The notice comes first on stderr when the kernels compile (an empty cache), never
+    with -q, and not once the marker beside Taichi's cache records them."""
     cache = tmp_path / "cache"
     notice = NOTICE.split("(")[0]
-    quiet = _run(tmp_path, "q", "-q", cache=cache)
+    quiet = _run(tmp_path, "q", "-q", cache=tmp_path / "quiet")
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr  # no notice, no lines
-    (cache / MARKER).unlink()  # the kernels stay in Taichi's cache, unrecorded
+    assert (tmp_path / "quiet" / MARKER).is_file()
     first = _run(tmp_path, "a", cache=cache)
     assert first.returncode == 0, first.stderr
     lines = first.stderr.splitlines()

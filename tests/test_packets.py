@@ -140,16 +140,16 @@ def test_release_starts_a_foil_in_its_leaders_state_and_keeps_the_count():
                     quat=np.tile([0.0, 0.0, 0.0, 1.0], (n0, 1)), omega=np.zeros((n0, 3)),
                     grounded=np.zeros(n0, np.int32))
     sim = Simulation(sc, state=st, layout=lay)
-    lead, f = lay.leaders[0], sim.fields
+    lead = lay.leaders[0]
     pitch = sc.launcher.stack_spacing_m
     seen = 0
     for _ in range(200):
         before = sim.packed()
         sim.advance(1)
-        assert f.count.to_numpy().sum() == n0  # every foil in exactly one entity
+        assert sim.read("count").sum() == n0  # every foil in exactly one entity
         if sim.packed() < before:
             now = sim.state()
-            free = np.flatnonzero((f.grounded.to_numpy() == 0) & (np.arange(n0) != lead))
+            free = np.flatnonzero((sim.read("grounded") == 0) & (np.arange(n0) != lead))
             new = free[np.abs(now.pos[free] - now.pos[lead]).max(axis=1) < 2 * n0 * pitch]
             new = new[np.all(now.vel[new] == now.vel[lead], axis=1)]  # not yet stepped
             assert len(new) == before - sim.packed()

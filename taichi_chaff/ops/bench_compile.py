@@ -71,12 +71,13 @@ def bench_compile(arch: str = "cpu", threads: int | None = None, plan: dict = PL
     return report
 
 
-def watched_run(out: str, args: list[str]) -> int:
-    """``taichi-chaff -q run ARGS``, timing the first launch of each kernel variant; their
-    seconds, by kernel name, go to ``out`` as JSON."""
-    from taichi.lang.kernel_impl import Kernel
+def watched_run(out: str, args: list[str]) -> None:
+    """``taichi-chaff -q run ARGS`` (``python -m taichi_chaff``, which exits), timing the
+    first launch of each kernel variant; their seconds, by kernel name, go to ``out`` as
+    JSON."""
+    import runpy
 
-    from taichi_chaff.cli import main
+    from taichi.lang.kernel_impl import Kernel
 
     first = defaultdict(list)
     call = Kernel.__call__
@@ -89,10 +90,12 @@ def watched_run(out: str, args: list[str]) -> int:
         return ret
 
     Kernel.__call__ = watched
-    rc = main(["-q", "run", *args])
-    Path(out).write_text(json.dumps(first, indent=1))
-    return rc
+    sys.argv = ["taichi-chaff", "-q", "run", *args]
+    try:
+        runpy.run_module("taichi_chaff", run_name="__main__")
+    finally:
+        Path(out).write_text(json.dumps(first, indent=1))
 
 
 if __name__ == "__main__":
-    sys.exit(watched_run(sys.argv[1], sys.argv[sys.argv.index("--") + 1:]))
+    watched_run(sys.argv[1], sys.argv[sys.argv.index("--") + 1:])
