@@ -10,6 +10,7 @@ asking for a report, exit code 1. SIGTERM and SIGHUP stop a command as Ctrl-C do
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -173,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = _command(sub, "bench", "chaff-steps (or, with --render, frames) per second, as JSON",
                  "taichi-chaff bench --sizes 1e3,1e4 --steps 10 > bench.json",
                  "taichi-chaff bench --grid --sizes 1e4,1e5",
-                 "taichi-chaff bench --render --sizes 1e3,1e5")
+                 "taichi-chaff bench --render --sizes 1e3,1e5",
+                 "taichi-chaff bench --compile > compile.json")
     b.add_argument("--sizes", type=_sizes,
                    help="chaff counts, for every section (default: 1e3,1e4,1e5,1e6 for the step, "
                         "1e4,1e5,1e6 for the neighbour search; with --render 1e3,1e5,1e6)")
@@ -182,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="time the thermal-imager renderer (640 x 512 frames) instead")
     only.add_argument("--grid", action="store_true",
                       help="time only the neighbour search (grid against brute force and warp)")
+    only.add_argument("--compile", action="store_true",
+                      help="time the wait for compiled kernels: the default run from an empty kernel "
+                           "cache and again, new chaff counts and the physical preset (minutes)")
     only.add_argument("--run", action="store_true",
                       help="time the sled simulation (0.2 s, or --duration) at each size (default "
                            "1e3,1e4,1e5), "
@@ -347,9 +352,20 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
+    from taichi_chaff.heartbeat import Heartbeat, wanted
+
     if args.duration is not None and not args.run:
         raise ConfigError("--duration applies to --run only")
-    if args.render:
+    with Heartbeat("bench") if wanted(args.quiet) else nullcontext():
+        return _bench(args)
+
+
+def _bench(args) -> int:
+    if args.compile:
+        from taichi_chaff.ops.bench_compile import bench_compile
+
+        bench_compile(arch=args.arch, threads=args.threads)
+    elif args.render:
         from taichi_chaff.ops.bench_render import bench_render
 
         bench_render(args.sizes, arch=args.arch, threads=args.threads)
@@ -486,7 +502,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
+    from taichi_chaff.heartbeat import NOTES_ENV
+
     args = build_parser().parse_args(argv)
+    os.environ[NOTES_ENV] = "0" if args.quiet else "1"
     if getattr(args, "threads", None) is not None and args.threads < 1:
         print("taichi-chaff: error: --threads: must be >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT
