@@ -25,7 +25,7 @@ LN2 = 0.6931471805599453
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
 V_FLOOR = 1.0
 # Capacity classes of the fields: MIN_CAPACITY chaffs, then each GROWTH times the last
-MIN_CAPACITY, GROWTH = 1 << 14, 4
+MIN_CAPACITY, GROWTH = 1 << 14, 2  # the fields hold at most twice the chaffs
 
 
 def capacity(n: int) -> int:

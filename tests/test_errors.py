@@ -188,7 +188,8 @@ def nbytes(obj):  # the 0-d parameter structs, a few hundred bytes, are not coun
 
 print(json.dumps({
     "fields": nbytes(sim.fields),
-    "counted_fields": 100 * resources.chaff_field_bytes(sc.numerics.precision, sc.packets.enabled)
+    "counted_fields": resources.field_capacity(100)
+                      * resources.chaff_field_bytes(sc.numerics.precision, sc.packets.enabled)
                       + resources.table_bytes(sc),
     "grid": nbytes(sim.grid) + nbytes(sim.wakes), "counted_grid": resources.grid_bytes(sc),
 }))

@@ -21,8 +21,15 @@ def float_bytes(precision: str) -> int:
     return 8 if precision == "f64" else 4
 
 
+def field_capacity(n: int) -> int:
+    """The chaffs the device fields of n chaffs hold (a capacity class)."""
+    from taichi_chaff.physics.solver import capacity
+
+    return capacity(n)
+
+
 def chaff_field_bytes(precision: str, packets: bool = False) -> int:
-    """Device bytes per chaff."""
+    """Device bytes per chaff of the fields' capacity (``field_capacity``)."""
     # ChaffFields: pos, vel, omega, normal, air (3), quat (4), ax, ay, h (1) floats;
     # grounded, accepted, rejected (i32); with packets, shed (1 float) and count, size,
     # owner, rank, faces (i32)
@@ -47,7 +54,8 @@ def grid_bytes(sc: Scenario) -> int:
 
     if not Terms.of(sc).interference:  # as Simulation builds it
         return 0
-    n, buckets = sc.chaff.count, table_size(sc.interference, sc.chaff.count)
+    n = field_capacity(sc.chaff.count)
+    buckets = max(table_size(sc.interference, sc.chaff.count), 2 * n)
     # HashGrid: cell (3 i32), bucket, entries (i32), sorted_pos (3 floats) per chaff;
     # count, start (i32) per bucket, plus start's end. InterferenceStage: sorted_normal
     # (3 floats), sorted_grounded, lead (i32) per chaff
@@ -87,7 +95,8 @@ def run_memory_bytes(sc: Scenario, keep_in_memory: bool, n_snapshots: int) -> in
     n, p = sc.chaff.count, sc.numerics.precision
     kept = n * memory_snapshot_bytes(p) * n_snapshots if keep_in_memory else 0
     packets = sc.packets.enabled and sc.aero.enabled
-    return (n * (chaff_field_bytes(p, packets) + host_bytes(p) + start_bytes()) + table_bytes(sc)
+    return (field_capacity(n) * chaff_field_bytes(p, packets) + n * (host_bytes(p) + start_bytes())
+            + table_bytes(sc)
             + grid_bytes(sc) + kept)
 
 
