@@ -52,7 +52,8 @@ def test_open_run_gives_the_result_the_run_returned(default_run):
     assert set(again.intensity) == set(res.intensity) == {"cam"}
     for c in res.intensity["cam"]:
         assert np.array_equal(again.intensity["cam"][c], res.intensity["cam"][c])
-    assert again.frames == res.frames and len(res.frames["cam"]) == 11
+    assert again.frames == res.frames
+    assert len(res.frames["cam"]) == 10 + 11  # the 0.1 s lead-in and 0-0.1 s, at 100 Hz
     assert all(p.is_file() for p in res.frames["cam"])
     # snapshots.h5 has the output times and the frame times; the result kept the output times
     kept = {round(t, 9): s for t, s in zip(res.snapshot_times, res.snapshots)}
