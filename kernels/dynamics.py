@@ -76,8 +76,8 @@ class ChaffFields:
         n = cap
         dtype = rt.float
         # Scalars of one simulation, in a 0-d struct field written once (``params``), which
-        # each chaff copies into registers: an argument is packed anew at every launch,
-        # 0.07-0.56 ms here (docs/performance.md, "Kernel launches").
+        # each chaff copies into registers: an argument is packed anew at every launch
+        # (docs/performance.md, "Kernel launches").
         members = dict(
             n=ti.i32, dt=float, nsub=ti.i32, rho=float, sound=float, wind=rt.vec3, gravity=rt.vec3,
             mass=float, side_a=float, side_b=float, inertia=rt.vec3, cp_sign=float,

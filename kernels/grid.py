@@ -54,10 +54,9 @@ def mix3(a, b, c):
 
 @ti.data_oriented
 class HashGrid:
-    """``serial``: run the build's loops serially; default on the CPU backends, where
-    each parallel loop costs about 0.1 ms of thread-pool dispatch and the atomics
-    contend, so the serial build was faster at every N up to 1e6 on 2 cores
-    (docs/performance.md). The layout is the same either way."""
+    """``serial``: run the build's loops serially; default on the CPU backends, where a
+    parallel loop's dispatch and contended atomics cost more than they save
+    (docs/performance.md, "Neighbour search"). The layout is the same either way."""
 
     def __init__(self, n: int, table_size: int, dtype=float, serial: bool | None = None,
                  capacity: int | None = None, table_capacity: int | None = None):

@@ -196,10 +196,9 @@ class InterferenceStage:
         factor 0 becomes j's ``lead``.
 
         Two loops: every entry's tests and contribution first, each on its own, then acc
-        from them in order, with the decisions of a single loop. In the first nothing
-        waits on acc, so the processor overlaps consecutive areas, which a loop that
-        tests acc before each cannot (a dense cloud's pass 1.4-2.5x faster, the factors
-        bit for bit the same: docs/performance.md, "Two loops over a batch")."""
+        from them in order, with the decisions of a single loop and its result bit for
+        bit; nothing in the first waits on acc (docs/performance.md, "Two loops over a
+        batch")."""
         grid = self.grid
         q_cut = p.cutoff / p.radius
         full_bound = ti.math.pi * p.radius * p.radius / p.s_ref * (1.0 + 1e-12)  # s / s_ref <= this
@@ -240,21 +239,14 @@ class InterferenceStage:
         """acc of ``add_wakes``, from acc (and ``floor``), over the neighbours ahead of j
         within the cutoff, and the entries scanned; ``window``: all of them, those nearer
         than NEAR_RADII R (in the cells of the ball of that radius, NEAR_BATCH to a
-        buffer), or the others. Each wake is in exactly one of the near and far windows:
-        both test the same r^2.
+        buffer), or the others (each wake is in exactly one window: both test one r^2).
 
-        The cells a wake reaching j can lie in: the bounding box of the cylinder of radius
-        2R ahead of j to the cutoff (the exact tests), widened
-        against rounding, within the cells around j's that the cutoff reaches (run_cells
-        along the grid's run axis, 1 across it): j's own cell, then the rows across the
-        run axis, each a run of cells along it (kernels/grid.py), the cells of j's row
-        before and after j's. The scan only applies the cheap tests, without
-        branching (about one candidate in six passes them in a dense cloud, which a
-        branch predicts badly), to runs of up to BATCH entries at a time, each entry on
-        its own, and then collects the entries that pass in a buffer; ``add_wakes``
-        evaluates a full buffer at a time, and the wakes of j's own cell at once
-        (docs/performance.md, "The dense phase", "Two loops over a batch", "The chaff's
-        own cell first")."""
+        It scans the cells of the bounding box of the cylinder of radius 2R ahead of j to
+        the cutoff, widened against rounding, within the cells the cutoff reaches: j's own
+        cell, then the rows across the run axis (kernels/grid.py), j's row in two runs
+        around its cell. The cheap tests run without branches over up to BATCH entries at
+        a time, and the entries that pass go to a buffer that ``add_wakes`` evaluates when
+        full, and at once after j's own cell (docs/performance.md, "The dense phase")."""
         grid = self.grid
         apart2 = 4.0 * p.radius * p.radius * (1.0 + 1e-9)  # (2R)^2, widened against rounding
         cut2 = p.cutoff * p.cutoff * (1.0 + 1e-9)  # pre-filter; the exact test is r < cutoff

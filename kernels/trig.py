@@ -1,11 +1,9 @@
 """The inverse cosine on [0, 1] as an inline rational function.
 
-On the CPU backend ``ti.acos`` is a call into the C library: 26 ns on the reference
-machine, and every live floating-point register is saved around the call; in the
-interference pass, where it is the overlap area's circular segment (eq. 37), it took
-more than half of the time (docs/performance.md, "The dense phase"). Inline it costs a
-few multiplications, one division and at most one square root. The rational
-approximation R(z) of (asin(x) - x) / x at z = x^2 <= 1/4 and the reduction
+For the overlap area's circular segment (eq. 37) of the interference pass, in place of
+``ti.acos``, a call into the C library on the CPU backend (docs/performance.md, "The
+dense phase"): a few multiplications, one division and at most one square root. The
+rational approximation R(z) of (asin(x) - x) / x at z = x^2 <= 1/4 and the reduction
 acos(x) = 2 asin(sqrt((1 - x) / 2)) for x > 1/2 are fdlibm's (Sun Microsystems 1993,
 e_acos.c), here without its last correction term: within 2 ulp of the C library
 on [0, 1], and within 1 ulp for all but about one argument in 10^4 (tests/test_trig.py).
