@@ -65,9 +65,14 @@ def test_every_exclusive_validator_has_its_pair_declared():
             for e in err.errors():
                 if got := re.search(r"exactly one of (\w+) or (\w+)", e["msg"]):
                     found[m] = got.groups()
-    assert set(found) >= {m for m in models if hasattr(m, "ONE_OF")} and len(found) >= 2
     for m, pair in found.items():
         assert issubclass(m, BaseModel) and pair in m.ONE_OF
+    assert len(found) >= 2
+    # a pair that may also be left out (carrier.wake's drag): both given is the error
+    for m in {m for m in models if hasattr(m, "ONE_OF")} - set(found):
+        for a, b in m.ONE_OF:
+            with pytest.raises(ValidationError, match=f"one of {a} or {b}"):
+                m.model_validate({a: 1.0, b: 1.0})
 
 
 def test_merge_leaves_plain_sections_alone():
