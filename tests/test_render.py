@@ -312,7 +312,8 @@ def test_render_of_a_damaged_snapshot_file_leaves_the_frames(capsys, tmp_path, c
     rc, out, err = run_cli(capsys, ["render", str(run_dir)])
     assert rc == 2 and "Traceback" not in err
     assert len(err.splitlines()) == 1 and str(h5) in err, err
-    assert _files(run_dir / "frames") == before and len(before) == 11 + 3 + 1
+    assert _files(run_dir / "frames") == before
+    assert sum(k.startswith("a/frame_") for k in before) == 10 + 11  # the 0.1 s lead-in, 0-0.1 s
     assert sorted(p.name for p in run_dir.iterdir() if p.name.startswith(".")) == []
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -33,8 +34,10 @@ def sets(overrides):
 
 
 def stop_when(args, cwd: Path, ready, signum, timeout=120) -> tuple[int, str]:
-    """``taichi-chaff ARGS`` in ``cwd``, sent ``signum`` once ``ready()``: exit code and stderr."""
-    proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", *args], cwd=cwd,
+    """``taichi-chaff ARGS`` in ``cwd``, sent ``signum`` once ``ready()``: exit code and stderr,
+    less the first run's compile notice (tests/test_heartbeat.py); no plain progress lines."""
+    env = {**os.environ, "TAICHI_CHAFF_HEARTBEAT_S": "3600"}
+    proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", *args], cwd=cwd, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: [signal.signal(s, signal.SIG_DFL)
                                                 for s in (signal.SIGTERM, signal.SIGHUP)])
@@ -48,7 +51,8 @@ def stop_when(args, cwd: Path, ready, signum, timeout=120) -> tuple[int, str]:
     finally:
         if proc.poll() is None:
             proc.kill()
-    return proc.returncode, err
+    notice = "compiling kernels for this machine"
+    return proc.returncode, "".join(ln for ln in err.splitlines(True) if not ln.startswith(notice))
 
 
 def lines(path: Path) -> int:

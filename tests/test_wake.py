@@ -81,8 +81,11 @@ def test_ground_image_keeps_the_air_parallel_to_the_ground():
 def test_wake_needs_a_drag():
     with pytest.raises(ConfigError, match="drag"):
         scenario("carrier.wake.enabled=true")
-    with pytest.raises(ConfigError, match="one of"):
-        scenario("carrier.wake.drag_area_m2=1", "carrier.wake.drag_n=100")
+    with pytest.raises(ConfigError, match="one of"):  # both in one layer
+        scenario("carrier.wake={enabled: true, drag_area_m2: 1, drag_n: 100}")
+    # a later layer's drag replaces the other
+    wake = scenario("carrier.wake.drag_area_m2=1", "carrier.wake.drag_n=100").carrier.wake
+    assert wake.drag_area_m2 is None and wake.drag_n == 100
 
 
 def wake_state(n: int, seed: int) -> CloudState:
