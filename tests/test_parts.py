@@ -5,7 +5,7 @@ command's flags."""
 import numpy as np
 import pytest
 
-from taichi_chaff.ops.parts import LIN_C, LIN_FACTOR, lin_law_distance, relaxation
+from taichi_chaff.ops.parts import BRICK_TOL, LIN_C, LIN_FACTOR, brick_drag, lin_law_distance, relaxation
 
 from helpers import run_cli
 
@@ -34,3 +34,13 @@ def test_parts_flags(capsys, tmp_path):
     rc, _, err = run_cli(capsys, ["validate", "--parts", "--seeds", "3", "-o", str(tmp_path / "p")])
     assert rc == 2 and "not to --parts" in err
     assert not (tmp_path / "p").exists()
+
+
+def test_crossflow_drag_of_a_cube_against_hoerners_edge_on_cube():
+    """The packet's drag law, given only the face-on cube's 1.05, gives the cube edge-on
+    (45 deg) within BRICK_TOL of Hoerner's 0.80; its drag falls monotonically between."""
+    b = brick_drag()
+    assert b["cd_at"]["0.0"] == pytest.approx(1.05, rel=1e-12)
+    assert b["cd_at"]["45.0"] == pytest.approx(1.05 / np.sqrt(2), rel=1e-9)  # |u|^3 summed
+    assert abs(b["cd_at"]["45.0"] / 0.80 - 1) <= BRICK_TOL
+    assert np.all(np.diff(b["cd"]) <= 1e-12)

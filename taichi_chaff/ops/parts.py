@@ -74,6 +74,30 @@ def relaxation(density: float, n: int = 32, duration: float = 0.2, arch: str = "
     return out
 
 
+HOERNER_CUBE = {0.0: 1.05, 45.0: 0.80}  # a cube face-on and edge-on (Hoerner 1965, ch. 3)
+BRICK_TOL = 0.15
+
+
+def brick_drag(yaw_deg=np.linspace(0.0, 45.0, 46)) -> dict:
+    """The packet's drag law (the crossflow principle on each body axis, physics/packets.py)
+    on a cube, its faces at ``packets.cd_end`` = ``cd_side`` = 1.05 (Hoerner's cube
+    face-on), turned about an axis in a face: the drag coefficient on the face area at each
+    yaw, against Hoerner's cube edge-on (0.80 at 45 deg), which the law was not given."""
+    sc = load_scenario(None, [*BASE, "packets.enabled=true", "packets.cd_end=1.05", "packets.cd_side=1.05"])
+    pk = PacketModel.of(sc)
+    side = pk.side_a  # a x a x a: one foil of pitch a, b = a
+    cube = PacketModel(mass=pk.mass, side_a=side, side_b=side, pitch=side, cd_end=pk.cd_end,
+                       cd_side=pk.cd_side, shed=pk.shed)
+    yaw = np.radians(np.asarray(yaw_deg, float))
+    R = Rotation.from_rotvec(np.outer(yaw, [0.0, 1.0, 0.0])).as_matrix()
+    vr = np.tile([1.0, 0.0, 0.0], (len(yaw), 1))
+    f = cube.force(vr, R, np.ones(len(yaw)), 2.0)  # q = 1
+    cd = -f[:, 0] / side**2
+    return {"yaw_deg": list(np.degrees(yaw)), "cd": cd.tolist(),
+            "hoerner": {str(k): v for k, v in HOERNER_CUBE.items()},
+            "cd_at": {str(k): float(np.interp(k, np.degrees(yaw), cd)) for k in HOERNER_CUBE}}
+
+
 def wake_axis(drag_area: float = 0.6) -> dict:
     """The wake of a carrier of C_D A = drag_area (m^2) at the sled's speed along its axis:
     the centre-line deficit and the half-width against the far-wake power laws."""
@@ -130,7 +154,7 @@ def shedding(wind, vel0, n0: int = 300, duration: float = 0.06, arch: str = "cpu
             "max_rel_vel_diff": float(np.max(rel))}
 
 
-def summary(rel: dict, wake: dict, shed: list[dict]) -> list[str]:
+def summary(rel: dict, brick: dict, wake: dict, shed: list[dict]) -> list[str]:
     lines = ["| part | case | ours | published or derived | within |", "|---|---|---|---|---|"]
     for name, r in rel.items():
         for level, v in r["levels"].items():
@@ -140,6 +164,13 @@ def summary(rel: dict, wake: dict, shed: list[dict]) -> list[str]:
                          f"{v['ours_median_m']:.2f} m (median; {spread}) | "
                          f"{v['law_m']:.2f} m (Lin et al. 2006, C = {LIN_C}) | "
                          f"{'yes' if ok else 'no'} (factor {LIN_FACTOR}) |")
+    for yaw, ref in brick["hoerner"].items():
+        ours = brick["cd_at"][yaw]
+        ok = abs(ours / ref - 1) <= BRICK_TOL
+        lines.append(f"| packet drag (crossflow principle) | a cube at yaw {float(yaw):.0f} deg | "
+                     f"C_D {ours:.2f} | "
+                     f"{ref:.2f} (Hoerner 1965; 0 deg is the input) | {'yes' if ok else 'no'} "
+                     f"({100 * BRICK_TOL:.0f} %) |")
     lines.append(f"| wake decay far behind | C_D A = {wake['drag_area_m2']} m^2 | "
                  f"u_s ~ s^{wake['far_slope_u']:.3f}, "
                  f"r_h ~ s^{wake['far_slope_r']:.3f} | s^-0.667, s^0.333 (Pope 2000) | "
@@ -189,13 +220,14 @@ def run_parts(out: Path, arch: str = "cpu", threads: int | None = None, quiet: b
     and ``parts.png`` into ``out``."""
     out = check_output_dir(out)
     rel = {name: relaxation(d, arch=arch, threads=threads) for name, d in FOILS.items()}
+    brick = brick_drag()
     wake = wake_axis()
     shed = [shedding((100.0, 0.0, 0.0), (0.0, 0.0, 0.0), arch=arch, threads=threads),
             shedding((0.0, 0.0, 0.0), (0.0, -30.0, 0.0), arch=arch, threads=threads)]
-    lines = summary(rel, wake, shed)
+    lines = summary(rel, brick, wake, shed)
     out.mkdir(parents=True, exist_ok=True)
     plot(rel, wake, shed, out / "parts.png")
-    data = {"relaxation": rel, "wake": wake, "shedding": shed}
+    data = {"relaxation": rel, "brick": brick, "wake": wake, "shedding": shed}
     (out / "parts.json").write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
     (out / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     if not quiet:
