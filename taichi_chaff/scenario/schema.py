@@ -122,7 +122,7 @@ class Launcher(_Strict):
 
 class Packets(_Strict):
     """The launch stack as packets of foils that fly as bricks and shed foils from their
-    exposed faces (docs/model.md, "Packets"); off in the shipped scenarios."""
+    exposed faces (docs/model.md, "Packets"); on in the shipped sled_0p7ma_packets."""
 
     enabled: bool = False
     foils_per_packet: Annotated[int, Field(ge=2, le=50_000_000, strict=True, description=(
