@@ -138,3 +138,27 @@ def test_serial_predict_stops_and_resumes(tmp_path, signum, code):
     assert 2 <= len(done) < 40
     assert all(lines(out / "members" / name) == 1 + 7 for name in done)
     assert not (out / "bands.csv").exists()
+
+
+def after(seconds: float):
+    """A ``ready`` for stop_when: this many seconds from now."""
+    start = time.monotonic()
+    return lambda: time.monotonic() - start > seconds
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_validate_stops_and_writes_no_report(tmp_path, signum, code):
+    rc, err = stop_when(["-q", "validate", "--count", "3000", *sets(QUICK[1:]), "-o", "v.md"], tmp_path,
+                        after(4.0), signum)
+    assert (rc, err) == (code, "taichi-chaff: interrupted\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_calibrate_stops_and_writes_no_fit(tmp_path, signum, code):
+    (tmp_path / "m.csv").write_text("t,x_len,y_len\n10,1.0,0.5\n50,2.0,1.0\n")  # 50 s runs
+    args = ["-q", "calibrate", *sets(LONG), "--measured", "m.csv", "--fit", "aero.cx0=0.005:0.02",
+            "--seeds", "1", "--starts", "1", "-o", "c"]
+    rc, err = stop_when(args, tmp_path, after(4.0), signum)
+    assert (rc, err) == (code, "taichi-chaff: interrupted\n")
+    assert not (tmp_path / "c" / "fitted_scenario.yaml").exists()

@@ -107,6 +107,15 @@ def _all_grounded(sc: Scenario, r: Run, step: int, st: CloudState) -> bool:
             and step < r.schedule.last and bool(np.all(st.grounded)))
 
 
+def run_whole(scenario=None, **kwargs) -> RunResult:
+    """``run`` for the callers that need every output time (a member, a fit's evaluation,
+    a validation run): a stopped run raises KeyboardInterrupt instead of returning."""
+    res = run(scenario, **kwargs)
+    if res.interrupted:
+        raise KeyboardInterrupt
+    return res
+
+
 def _close_all(outputs: list[Output], interrupted: bool, r: Run) -> None:
     """Close every output, in order, even if one fails, then wait for the figure worker;
     then raise the first failure."""

@@ -85,7 +85,7 @@ class Objective:
     def simulate_seeds(self, x, seeds: list[int] | None = None) -> dict[str, np.ndarray]:
         """Each extent of each seed (default: the fit's), interpolated at all measured
         times: (seeds, times)."""
-        from taichi_chaff.driver.runner import run
+        from taichi_chaff.driver.runner import run_whole
 
         dt = self.base.time.dt_s
         step = max(1, int(round(float(np.min(np.diff(self.m.t))) / dt / 2))) * dt
@@ -95,7 +95,7 @@ class Objective:
         for k, seed in enumerate(seeds):
             with warnings.catch_warnings():  # a grounded cloud's stop: interpolated as it lies
                 warnings.simplefilter("ignore", RunWarning)
-                res = run(self.base, overrides=self.overrides(x) + [
+                res = run_whole(self.base, overrides=self.overrides(x) + [
                     f"seed={seed}", f"time.output_interval_s={step!r}", f"time.duration_s={duration!r}"],
                     arch=self.arch, keep_snapshots=False, plots=False)
             for c in out:

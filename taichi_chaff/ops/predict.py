@@ -202,13 +202,12 @@ def run_predict_member(base: dict, member: Member, out: str, arch: str = "cpu",
     """One member: its extents and, with cameras, the radiant intensity seen by each
     camera at the output times (and, with ``images``, the extents measured in its frames
     and of the foils it detects), written as ``members/<index>.csv``."""
-    from taichi_chaff.driver.runner import run
+    from taichi_chaff.driver.runner import run_whole
 
     cams = [c["name"] for c in base["cameras"]]
     sets = [*member.overrides, f"seed={member.seed}", *ALIGNED] + (["output.snapshots=true"] if cams else [])
-    res = run(base, overrides=sets, arch=arch, threads=1, keep_snapshots=bool(cams), plots=False)
-    if res.interrupted:  # a stopped member is not done: it runs again on resuming
-        raise KeyboardInterrupt
+    # a stopped member is not done: it raises, and runs again on resuming
+    res = run_whole(base, overrides=sets, arch=arch, threads=1, keep_snapshots=bool(cams), plots=False)
     table = {c: res.extents[c] for c in COLUMNS}
     if cams:
         from taichi_chaff.render.renderer import Radiometry

@@ -99,12 +99,11 @@ def plan(base: Scenario, vary: list[tuple[str, list]], seeds: int) -> list[Membe
 
 def run_member(base: dict, member: Member, out: str, arch: str = "cpu") -> int:
     """Run one member (inside a worker: it starts its own Taichi) and write its CSV."""
-    from taichi_chaff.driver.runner import run
+    from taichi_chaff.driver.runner import run_whole
 
-    res = run(base, overrides=list(member.overrides) + [f"seed={member.seed}", *ALIGNED], arch=arch,
-              threads=1, keep_snapshots=False, plots=False)
-    if res.interrupted:  # a stopped member is not done: it runs again on resuming
-        raise KeyboardInterrupt
+    # a stopped member is not done: it raises, and runs again on resuming
+    res = run_whole(base, overrides=list(member.overrides) + [f"seed={member.seed}", *ALIGNED],
+                    arch=arch, threads=1, keep_snapshots=False, plots=False)
     write_member(out, member.index, {c: res.extents[c] for c in COLUMNS})
     return member.index
 

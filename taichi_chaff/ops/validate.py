@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_chaff.driver.runner import run
+from taichi_chaff.driver.runner import run_whole
 from taichi_chaff.ops.paper import read
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_file
@@ -66,7 +66,7 @@ def cloud_extents(name: str, count: int, seeds=None, overrides=(), display: Disp
         if display:
             display.status(", ".join([f"{Path(name).stem}: {count} chaffs", *overrides,
                                       "the scenario's seed" if seed is None else f"seed {seed}"]))
-        runs.append(run(_scenario(name), overrides=ov, keep_snapshots=False, plots=False, **kw))
+        runs.append(run_whole(_scenario(name), overrides=ov, keep_snapshots=False, plots=False, **kw))
         if display:
             display.advance()
     out = {c: np.array([r.extents[c] for r in runs]) for c in runs[0].extents}
