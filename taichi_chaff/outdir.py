@@ -47,6 +47,24 @@ def check_output_dir(path: str | os.PathLike, what: str = "-o", resume: str | No
     return path
 
 
+def taken(path: str | os.PathLike, what: str = "-o") -> ConfigError:
+    """The error of an output directory that another process took after it was checked."""
+    return ConfigError(f"{what} {path}: holds the files of another run or process (taken since "
+                       "it was checked); choose a new or empty directory")
+
+
+def open_first(path: str | os.PathLike, what: str = "-o", **kwargs):
+    """The first file a command writes in its output directory, made exclusively (the
+    directory too, if new): of two processes given the same new or empty directory, one
+    wins, and the other gets ``taken``. ``kwargs`` go to ``open``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        return open(path, "x", **kwargs)
+    except FileExistsError:
+        raise taken(path.parent, what) from None
+
+
 def check_output_file(path: str | os.PathLike, what: str = "-o") -> Path:
     """``path`` as a command's output file: not a directory, writable (it is replaced)."""
     path = Path(path)

@@ -361,3 +361,25 @@ def test_a_deep_stream_decoded_to_8_bits_is_an_error(footage, tmp_path, capsys, 
     monkeypatch.setattr(readers, "stream_bits", lambda cap: 10)
     err = _bad(tmp_path, capsys, footage / "clip.avi", write_camera(tmp_path / "cam.yaml"))
     assert "10-bit samples" in err and "cannot be read exactly" in err and "warning" not in err
+
+
+def test_output_taken_meanwhile_is_one_line_and_leaves_theirs(footage, tmp_path, capsys, monkeypatch):
+    """Another process writes the checked -o before this compare does: one line, exit 2,
+    and its compare.csv left as it is."""
+    import taichi_chaff.footage.compare as cmp_mod
+
+    out, check = tmp_path / "o", cmp_mod.check_output_dir
+
+    def checked_then_taken(path, *args, **kwargs):
+        got = check(path, *args, **kwargs)
+        out.mkdir(exist_ok=True)
+        (out / "compare.csv").write_text("theirs")
+        return got
+
+    monkeypatch.setattr(cmp_mod, "check_output_dir", checked_then_taken)
+    cam = write_camera(tmp_path / "cam.yaml")
+    assert main(["compare", str(footage / "stack.npy"), "--camera", str(cam), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "holds the files of another run or process" in err
+    assert [p.name for p in out.iterdir()] == ["compare.csv"]
+    assert (out / "compare.csv").read_text() == "theirs"

@@ -326,3 +326,15 @@ def test_a_text_file_named_mkv_is_only_the_projects_line(tmp_path):
     assert res.returncode == 2
     assert res.stderr == "taichi-chaff: error: fake.mkv: OpenCV cannot read any frame of this video\n"
     assert not (tmp_path / "cmp").exists()
+
+
+def test_first_output_file_is_made_exclusively(tmp_path):
+    """open_first: the first file of a new directory (made too) is this process's; one that
+    another made first is the one-line `taken` error, the file left as it was."""
+    from taichi_chaff.outdir import open_first
+
+    with open_first(tmp_path / "new" / "first.csv", encoding="utf-8") as fh:
+        fh.write("mine")
+    with pytest.raises(ConfigError, match=r"^-o .*new: holds the files of another run or process"):
+        open_first(tmp_path / "new" / "first.csv", encoding="utf-8")
+    assert (tmp_path / "new" / "first.csv").read_text() == "mine"

@@ -29,8 +29,9 @@ from taichi_chaff.driver.extents import COLUMNS, extents_row
 from taichi_chaff.driver.jobs import PlotWorker
 from taichi_chaff.driver.rundir import SNAPSHOT_FIELDS, provenance
 from taichi_chaff.driver.schedule import Schedule
-from taichi_chaff.errors import ConfigError, RunWarning
+from taichi_chaff.errors import RunWarning
 from taichi_chaff.heartbeat import Heartbeat, wanted
+from taichi_chaff.outdir import open_first, taken
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.scenario.schema import Scenario
 
@@ -103,16 +104,9 @@ class RunDirectory(Output):
 
     def __init__(self, run: Run):
         self.run = run
-        taken = ConfigError(f"-o {run.out}: holds the files of another run or process (taken "
-                            "since it was checked); choose a new or empty directory")
         if run.out.is_dir() and any(run.out.iterdir()):
-            raise taken
-        run.out.mkdir(parents=True, exist_ok=True)
-        try:  # made exclusively: of two runs given the same new or empty directory, one wins
-            fh = open(run.out / "config.yaml", "x", encoding="utf-8")
-        except FileExistsError:
-            raise taken from None
-        with fh:
+            raise taken(run.out)
+        with open_first(run.out / "config.yaml", encoding="utf-8") as fh:
             yaml.safe_dump(run.scenario.resolved(), fh, sort_keys=False)
         (run.out / "plots").mkdir()
 

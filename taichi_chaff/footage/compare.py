@@ -23,7 +23,7 @@ from taichi_chaff.footage.intensity import intensity_from_counts
 from taichi_chaff.footage.positions import position_extents, weighted_span
 from taichi_chaff.footage.readers import CameraSpec, load_camera, read_footage, valid_region
 from taichi_chaff.footage.segment import Cut, Segmenter
-from taichi_chaff.outdir import check_output_dir
+from taichi_chaff.outdir import check_output_dir, open_first
 
 if TYPE_CHECKING:
     from taichi_chaff.render.renderer import Renderer
@@ -377,7 +377,7 @@ def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare"
 
     out.mkdir(parents=True, exist_ok=True)
     names = COLUMNS + (SIM_COLUMNS if run is not None else ())
-    with open(out / "compare.csv", "w", newline="", encoding="utf-8") as fh:
+    with open_first(out / "compare.csv", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(names)
         w.writerows([[r["frame"] if k == "frame" else f"{r[k]:.6g}" for k in names] for r in rows])

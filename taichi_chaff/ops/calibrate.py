@@ -24,6 +24,7 @@ from scipy.stats import qmc
 from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.ops.sweep import member_seed
+from taichi_chaff.outdir import open_first
 from taichi_chaff.scenario.load import check_input_size, load_scenario
 from taichi_chaff.scenario.schema import Scenario
 
@@ -235,7 +236,7 @@ def write_outputs(fit: Fit, scenario, measured: str | Path, out: Path,
     m = read_measured(measured)
     fitted = load_scenario(scenario, list(overrides or []) +
                            [f"{k}={float(v)!r}" for k, v in zip(fit.names, fit.value)])
-    with open(out / "fitted_scenario.yaml", "w", encoding="utf-8") as fh:
+    with open_first(out / "fitted_scenario.yaml", encoding="utf-8") as fh:
         yaml.safe_dump(fitted.resolved(), fh, sort_keys=False)
     cols = list(m.extents)
     with open(out / "fit.csv", "w", encoding="utf-8") as fh:

@@ -34,7 +34,7 @@ import numpy as np
 from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.errors import ConfigError, UserError
 from taichi_chaff.ops.progress import Display
-from taichi_chaff.outdir import check_output_dir
+from taichi_chaff.outdir import check_output_dir, open_first
 from taichi_chaff.scenario.load import key_takes_integers, load_scenario, load_yaml
 from taichi_chaff.scenario.schema import Scenario
 
@@ -172,15 +172,17 @@ def run_members(base: Scenario, members: list[Member], out: Path, manifest: dict
     manifest = {**manifest, "members": [{"index": m.index, "overrides": list(m.overrides),
                                          "seed": m.seed} for m in members]}
     mpath = out / "manifest.json"
-    if mpath.exists():
+    fresh = not mpath.exists()  # a new sweep's manifest is made exclusively below
+    if not fresh:
         old = json.loads(mpath.read_text())
         if any(old.get(k) != v for k, v in json.loads(json.dumps(manifest)).items()):  # as stored
             raise ConfigError(f"-o {out}: holds a different {label} (members, base scenario or "
                               "options); choose another directory")
     failed = {}
     with nullcontext() if workers == 0 else _client(scheduler, workers, connect_timeout) as client:
+        with open_first(mpath, encoding="utf-8") if fresh else open(mpath, "w", encoding="utf-8") as fh:
+            fh.write(json.dumps(manifest, indent=1))
         (out / "members").mkdir(parents=True, exist_ok=True)
-        mpath.write_text(json.dumps(manifest, indent=1))
         done = _done(out, members)
         todo = [m for m in members if m.index not in done]
         if done and not quiet:
