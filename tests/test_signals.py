@@ -125,6 +125,8 @@ def test_serial_sweep_stops_and_resumes(tmp_path, signum, code):
     for name in done:  # each member written is whole: all 7 output times
         assert lines(out / "members" / name) == 1 + 7
     assert json.loads((out / "manifest.json").read_text())["seeds"] == 1
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["interrupted"] is True and (prov["members"], prov["members_done"]) == (40, len(done))
 
 
 @pytest.mark.parametrize("signum, code", SIGNALS)
@@ -138,6 +140,8 @@ def test_serial_predict_stops_and_resumes(tmp_path, signum, code):
     assert 2 <= len(done) < 40
     assert all(lines(out / "members" / name) == 1 + 7 for name in done)
     assert not (out / "bands.csv").exists()
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["interrupted"] is True and prov["members_done"] == len(done)
 
 
 def after(seconds: float):

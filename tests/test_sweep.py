@@ -2,6 +2,7 @@
 that fails is retried once, one that fails twice is named and the others kept; an
 unreachable scheduler and Ctrl-C are one line each."""
 
+import json
 import os
 import signal
 import subprocess
@@ -93,6 +94,8 @@ def test_local_cluster_equals_serial_retries_and_names_failures(serial, tmp_path
     assert (tmp_path / "tries-2").read_text() == "died\n" * 2
     a, b = xr.load_dataset(serial / "sweep.nc"), xr.load_dataset(tmp_path / "d" / "sweep.nc")
     assert a.sizes["member"] == 4 and list(b["member"].values) == [0, 1, 3]
+    prov = json.loads((serial / "provenance.json").read_text())  # a whole sweep's
+    assert prov["interrupted"] is False and (prov["members"], prov["members_done"]) == (4, 4)
     for var in a.data_vars:
         np.testing.assert_array_equal(a[var].values[[0, 1, 3]], b[var].values)
     np.testing.assert_array_equal(a["seed"].values[[0, 1, 3]], b["seed"].values)

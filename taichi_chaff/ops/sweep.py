@@ -17,6 +17,7 @@ the members already written stay for the rerun.
 from __future__ import annotations
 
 import csv
+import datetime as dt
 import itertools
 import json
 import logging
@@ -25,6 +26,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from contextlib import ExitStack, contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
@@ -167,8 +169,9 @@ def run_members(base: Scenario, members: list[Member], out: Path, manifest: dict
                 arch: str = "cpu", task=None, label: str = "sweep") -> dict[int, str]:
     """Run the members that ``out`` lacks with ``task`` (default ``run_member``), on
     Dask or serially (``workers=0``); ``manifest`` (with the members added) is written
-    first, and must match, every entry, the one of a stopped run there. Returns the
-    members that failed twice: index -> reason."""
+    first, and must match, every entry, the one of a stopped run there; ``provenance.json``
+    last, also when a stop signal ends the run (``interrupted``). Returns the members that
+    failed twice: index -> reason."""
     manifest = {**manifest, "members": [{"index": m.index, "overrides": list(m.overrides),
                                          "seed": m.seed} for m in members]}
     mpath = out / "manifest.json"
@@ -178,7 +181,36 @@ def run_members(base: Scenario, members: list[Member], out: Path, manifest: dict
         if any(old.get(k) != v for k, v in json.loads(json.dumps(manifest)).items()):  # as stored
             raise ConfigError(f"-o {out}: holds a different {label} (members, base scenario or "
                               "options); choose another directory")
+    started, t0 = dt.datetime.now(dt.timezone.utc), time.perf_counter()
+    try:
+        failed = _run_todo(base, members, out, manifest, fresh, scheduler, workers, connect_timeout,
+                           progress, quiet, arch, task, label)
+    except KeyboardInterrupt:
+        _provenance(out, base, members, arch, started, t0, interrupted=True)
+        raise
+    _provenance(out, base, members, arch, started, t0, interrupted=False)
+    return failed
+
+
+def _provenance(out: Path, base: Scenario, members: list[Member], arch: str, started, t0: float,
+                interrupted: bool) -> None:
+    """provenance.json of a sweep or prediction, stopped or whole, once its manifest is written."""
+    from taichi_chaff.driver.rundir import provenance
+
+    if not (out / "manifest.json").is_file():
+        return
+    info = provenance(base.seed, arch, 1, started, dt.datetime.now(dt.timezone.utc),
+                      time.perf_counter() - t0, 0, interrupted)
+    del info["steps"]
+    info.update(members=len(members), members_done=len(_done(out, members)))
+    (out / "provenance.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+
+
+def _run_todo(base, members, out, manifest, fresh, scheduler, workers, connect_timeout, progress,
+              quiet, arch, task, label) -> dict[int, str]:
+    """run_members' work: the manifest, then the members not yet done."""
     failed = {}
+    mpath = out / "manifest.json"
     with nullcontext() if workers == 0 else _client(scheduler, workers, connect_timeout) as client:
         with open_first(mpath, encoding="utf-8") if fresh else open(mpath, "w", encoding="utf-8") as fh:
             fh.write(json.dumps(manifest, indent=1))
