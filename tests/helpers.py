@@ -6,6 +6,8 @@ mirror map and the error measures are written from their definitions.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -110,3 +112,17 @@ def mirror_state(st: CloudState) -> CloudState:
     return CloudState(pos=st.pos @ P_MIRROR, vel=st.vel @ P_MIRROR, quat=quat_of(R_m),
                       omega=st.omega * np.array([-1.0, -1.0, 1.0]),
                       grounded=st.grounded.copy())
+
+
+def taken_after_check(monkeypatch, module, first: Path) -> None:
+    """``module.check_output_dir`` checks, then another process takes the directory: it
+    writes ``first`` (its first output file) with the text "theirs"."""
+    check = module.check_output_dir
+
+    def checked_then_taken(path, *args, **kwargs):
+        got = check(path, *args, **kwargs)
+        first.parent.mkdir(exist_ok=True)
+        first.write_text("theirs")
+        return got
+
+    monkeypatch.setattr(module, "check_output_dir", checked_then_taken)

@@ -22,6 +22,8 @@ from taichi_chaff.footage.readers import load_camera, read_footage, valid_region
 from taichi_chaff.footage.segment import Segment, Segmenter
 from taichi_chaff.scenario.load import load_scenario
 
+from helpers import taken_after_check
+
 W, H, N, LAUNCH, FPS = 240, 180, 36, 8, 50.0
 CAMERA = dict(range_m=500.0, focal_length_m=0.05, pixel_pitch_m=15e-6, frame_rate_hz=FPS)
 M_PER_PX = 0.15  # 500 m x 15 um / 50 mm
@@ -368,15 +370,8 @@ def test_output_taken_meanwhile_is_one_line_and_leaves_theirs(footage, tmp_path,
     and its compare.csv left as it is."""
     import taichi_chaff.footage.compare as cmp_mod
 
-    out, check = tmp_path / "o", cmp_mod.check_output_dir
-
-    def checked_then_taken(path, *args, **kwargs):
-        got = check(path, *args, **kwargs)
-        out.mkdir(exist_ok=True)
-        (out / "compare.csv").write_text("theirs")
-        return got
-
-    monkeypatch.setattr(cmp_mod, "check_output_dir", checked_then_taken)
+    out = tmp_path / "o"
+    taken_after_check(monkeypatch, cmp_mod, out / "compare.csv")
     cam = write_camera(tmp_path / "cam.yaml")
     assert main(["compare", str(footage / "stack.npy"), "--camera", str(cam), "-o", str(out)]) == 2
     err = capsys.readouterr().err

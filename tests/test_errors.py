@@ -17,7 +17,7 @@ from taichi_chaff.physics.aero import AeroTableError
 from taichi_chaff.runtime import ArchError
 from taichi_chaff.scenario.load import load_scenario
 
-from helpers import run_cli
+from helpers import run_cli, taken_after_check
 
 
 def assert_one_line(rc, out, err, must_name):
@@ -250,15 +250,7 @@ def test_output_directory_taken_meanwhile_is_one_line(capsys, monkeypatch, tmp_p
     out = tmp_path / "D"
     if existed:
         out.mkdir()
-    check = outdir.check_output_dir
-
-    def checked_then_taken(path, *args, **kwargs):
-        got = check(path, *args, **kwargs)
-        out.mkdir(exist_ok=True)
-        (out / "config.yaml").write_text("theirs")
-        return got
-
-    monkeypatch.setattr(outdir, "check_output_dir", checked_then_taken)
+    taken_after_check(monkeypatch, outdir, out / "config.yaml")
     args = ["run", "-o", str(out), "--no-progress", "--set", "chaff.count=10", "--set", "cameras=[]"]
     assert_one_line(*run_cli(capsys, args), "holds the files of another run")
     assert [p.name for p in out.iterdir()] == ["config.yaml"]
