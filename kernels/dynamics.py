@@ -446,6 +446,17 @@ class ChaffFields:
         return x1, v1, q1, w1, err, shed
 
     @ti.func
+    def shed_after(self, p: ti.template(), x, v, q, t, n_in, shed, faces, terms: ti.template()):
+        """With packets, what a packet of n_in > 1 foils releases after a step ending at time
+        t, in the air there (``packets.shed_foils``): the foils left, the fraction carried
+        over, the exposed faces and its centre; else these unchanged."""
+        if ti.static(terms.packets):
+            if n_in > 1:
+                air = self.air_at(p, x, t, terms)
+                n_in, shed, faces, x = packets.shed_foils(p, x, v - air, q, n_in, shed)
+        return n_in, shed, faces, x
+
+    @ti.func
     def advance_all(self, nsteps, terms: ti.template()):
         """Advance every airborne chaff by nsteps steps of dt or, adaptive, over the span
         nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md); with packets, then
@@ -479,11 +490,8 @@ class ChaffFields:
                     if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
                         x, v, q, w = x1, v1, q1, w1
                         t = span if hh == rest else t + hh
-                        if ti.static(terms.packets):
-                            if n_in > 1:
-                                air = self.air_at(p, x, t0 + t, terms)
-                                n_in, shed, faces, x = packets.shed_foils(p, x, v - air, q, n_in,
-                                                                          shed + d_shed)
+                        n_in, shed, faces, x = self.shed_after(p, x, v, q, t0 + t, n_in, shed + d_shed,
+                                                               faces, terms)
                         x, v, w, g = self.land(p, x, v, w, g, terms)
                         h = ti.min(hh * ti.min(ti.max(fac, FAC_MIN), fac_max), p.dt_max)
                         fac_max = FAC_MAX
@@ -500,11 +508,8 @@ class ChaffFields:
                     if g == 0:
                         x, v, q, w, err, d_shed = self.advance_entity(p, i, x, v, q, w, t0 + k * p.dt,
                                                                       p.dt, n_in, terms)
-                        if ti.static(terms.packets):
-                            if n_in > 1:
-                                air = self.air_at(p, x, t0 + (k + 1) * p.dt, terms)
-                                n_in, shed, faces, x = packets.shed_foils(p, x, v - air, q, n_in,
-                                                                          shed + d_shed)
+                        n_in, shed, faces, x = self.shed_after(p, x, v, q, t0 + (k + 1) * p.dt, n_in,
+                                                               shed + d_shed, faces, terms)
                         x, v, w, g = self.land(p, x, v, w, g, terms)
             self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
             self.normal[i] = quat_to_mat(q)[:, 1]

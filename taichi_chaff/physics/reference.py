@@ -18,7 +18,7 @@ from taichi_chaff.physics.launcher import CloudState, carrier_speed
 from taichi_chaff.physics.packets import PacketModel
 from taichi_chaff.physics.solver import G0, added_mass, model_inertia
 from taichi_chaff.physics.terms import Terms
-from taichi_chaff.physics.wake import WakeModel
+from taichi_chaff.physics.wake import WakeModel, air_velocity
 from taichi_chaff.scenario.schema import Scenario
 
 _TINY = 1e-12
@@ -79,8 +79,7 @@ class ReferenceStep:
 
     def air(self, x, t: float) -> np.ndarray:
         """(N, 3) air velocity at x, time t: the wind, plus the carrier's wake."""
-        out = np.broadcast_to(np.asarray(self.sc.atmosphere.wind_m_s, dtype=np.float64), x.shape)
-        return out + self.wake.velocity(x, t) if self.wake is not None else out.copy()
+        return air_velocity(self.sc.atmosphere.wind_m_s, self.wake, x, t)
 
     def aero(self, v, R, ax, ay, air):
         """Force (ground), lift moment about the centre (ground), broadside cx', in air

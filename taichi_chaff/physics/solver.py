@@ -28,7 +28,7 @@ from taichi_chaff.physics.interference import equivalent_radius, reference_area,
 from taichi_chaff.physics.launcher import CloudState, carrier_speed
 from taichi_chaff.physics.packets import PacketLayout, PacketModel, launch
 from taichi_chaff.physics.terms import Terms
-from taichi_chaff.physics.wake import WakeModel
+from taichi_chaff.physics.wake import WakeModel, air_velocity
 from taichi_chaff.scenario.schema import Scenario
 
 G0 = 9.80665  # standard gravity, m/s^2
@@ -195,14 +195,6 @@ class Simulation:
         return dict(wake_c0=vec3(w.origin), wake_e=vec3(w.direction), wake_speed=w.speed,
                     wake_k=w.k, wake_r0sq=w.r0sq, wake_s0=w.s0)
 
-    def air_velocity(self, x: np.ndarray, t: float) -> np.ndarray:
-        """(N, 3) air velocity at points x, time t: the wind, plus the carrier's wake."""
-        air = np.broadcast_to(np.asarray(self.scenario.atmosphere.wind_m_s, dtype=np.float64),
-                              np.shape(x)).copy()
-        if self.wake is not None:
-            air += self.wake.velocity(x, t)
-        return air
-
     def _packet_params(self) -> dict:
         sc = self.scenario
         if not self.terms.packets:
@@ -229,7 +221,7 @@ class Simulation:
         put(f.omega, st.omega.astype(d))
         put(f.grounded, st.grounded.astype(np.int32))
         put(f.normal, st.triad()[:, :, 1].astype(d))
-        put(f.air, self.air_velocity(st.pos, self.time).astype(d))
+        put(f.air, air_velocity(self.scenario.atmosphere.wind_m_s, self.wake, st.pos, self.time).astype(d))
         f.h.fill(self.scenario.time.dt_s)  # the first trial step of the adaptive stepping
         f.accepted.fill(0)
         f.rejected.fill(0)

@@ -75,3 +75,11 @@ class WakeModel:
             r2 = np.einsum("ij,ij->i", d, d) - s * s
             out += self.deficit(s, r2)[:, None] * e
         return out
+
+
+def air_velocity(wind, wake: WakeModel | None, x, t: float) -> np.ndarray:
+    """(N, 3) air velocity at points x, time t: the wind, plus the carrier's wake if any."""
+    air = np.broadcast_to(np.asarray(wind, dtype=np.float64), np.shape(x)).copy()
+    if wake is not None:
+        air += wake.velocity(x, t)
+    return air
