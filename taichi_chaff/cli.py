@@ -451,7 +451,7 @@ def _cmd_compare(args) -> int:
     with warnings.catch_warnings(record=True) as caught:  # shown only if compare succeeds
         warnings.simplefilter("always", FootageWarning)
         out = compare(args.footage, args.camera, out=args.out, run_dir=args.run, arch=args.arch,
-                      intensity=args.intensity)
+                      intensity=args.intensity, quiet=args.quiet)
     for w in caught:
         if issubclass(w.category, FootageWarning):
             print(f"taichi-chaff: warning: {w.message}", file=sys.stderr)

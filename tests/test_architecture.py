@@ -13,6 +13,7 @@ ALLOWED = {
     "outdir": {"errors"},
     "pipes": set(),
     "heartbeat": set(),
+    "progress": {"heartbeat"},
     "runtime": {"errors", "heartbeat"},
     "kernels": set(),
     "scenario": {"errors"},
@@ -20,9 +21,9 @@ ALLOWED = {
     "render": {"errors", "pipes", "runtime", "kernels", "scenario", "physics.atmosphere"},
     "driver": {"errors", "outdir", "pipes", "heartbeat", "runtime", "version", "scenario", "physics",
                "render"},
-    "footage": {"errors", "outdir", "runtime", "scenario", "render"},
-    "ops": {"errors", "outdir", "heartbeat", "runtime", "kernels", "scenario", "physics", "render", "driver",
-            "footage"},
+    "footage": {"errors", "outdir", "progress", "runtime", "scenario", "render"},
+    "ops": {"errors", "outdir", "heartbeat", "progress", "runtime", "kernels", "scenario", "physics", "render",
+            "driver", "footage"},
 }
 
 

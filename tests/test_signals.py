@@ -18,7 +18,9 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 
 from taichi_chaff.driver.runner import run
 
@@ -33,26 +35,31 @@ def sets(overrides):
     return [a for o in overrides for a in ("--set", o)]
 
 
-def stop_when(args, cwd: Path, ready, signum, timeout=120) -> tuple[int, str]:
+def stop_when(args, cwd: Path, ready, signum, timeout=120, heartbeat_s=3600.0) -> tuple[int, str]:
     """``taichi-chaff ARGS`` in ``cwd``, sent ``signum`` once ``ready()``: exit code and stderr,
-    less the first run's compile notice (tests/test_heartbeat.py); no plain progress lines."""
-    env = {**os.environ, "TAICHI_CHAFF_HEARTBEAT_S": "3600"}
+    less the first run's compile notice (tests/test_heartbeat.py) and the plain progress
+    lines (every ``heartbeat_s``; stderr is a file, ``cwd/stderr.txt``, that ``ready`` may read)."""
+    env = {**os.environ, "TAICHI_CHAFF_HEARTBEAT_S": str(heartbeat_s)}
+    log = open(cwd / "stderr.txt", "w+")
     proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", *args], cwd=cwd, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            stdout=subprocess.DEVNULL, stderr=log, text=True,
                             preexec_fn=lambda: [signal.signal(s, signal.SIG_DFL)
                                                 for s in (signal.SIGTERM, signal.SIGHUP)])
     try:
         deadline = time.monotonic() + timeout
         while proc.poll() is None and not ready() and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert proc.poll() is None, f"finished before the signal: {proc.stderr.read()}"
+        assert proc.poll() is None, f"finished before the signal: {(cwd / 'stderr.txt').read_text()}"
         proc.send_signal(signum)
-        _, err = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    notice = "compiling kernels for this machine"
-    return proc.returncode, "".join(ln for ln in err.splitlines(True) if not ln.startswith(notice))
+        log.close()
+    err = (cwd / "stderr.txt").read_text()
+    (cwd / "stderr.txt").unlink()
+    return proc.returncode, "".join(ln for ln in err.splitlines(True)
+                                    if not ln.startswith(("compiling kernels for this machine", "frames: ")))
 
 
 def lines(path: Path) -> int:
@@ -166,3 +173,26 @@ def test_calibrate_stops_and_writes_no_fit(tmp_path, signum, code):
     rc, err = stop_when(args, tmp_path, after(4.0), signum)
     assert (rc, err) == (code, "taichi-chaff: interrupted\n")
     assert not (tmp_path / "c" / "fitted_scenario.yaml").exists()
+
+
+@pytest.mark.parametrize("signum, code", SIGNALS)
+def test_compare_stops_and_writes_nothing(tmp_path, signum, code):
+    """Footage of 1500 frames (footage_gen's scene, its record repeated), stopped while its
+    frames are measured: the first plain progress line has come."""
+    from footage_gen import Scene, footage
+
+    scene = Scene()
+    c16, _ = footage(scene)
+    pre = scene.pre_frames
+    np.save(tmp_path / "long.npy", np.concatenate([c16[:pre]] + [c16[pre:]] * 33))
+    (tmp_path / "cam.yaml").write_text(yaml.safe_dump(dict(
+        range_m=500.0, focal_length_m=0.075, pixel_pitch_m=15e-6, frame_rate_hz=scene.fps,
+        launch_px=list(scene.launch_px), launch_frame=pre)))
+
+    def measuring():
+        return "frames: " in (tmp_path / "stderr.txt").read_text()
+
+    rc, err = stop_when(["compare", "long.npy", "--camera", "cam.yaml", "-o", "cmp"], tmp_path, measuring,
+                        signum, heartbeat_s=0.2)
+    assert (rc, err) == (code, "taichi-chaff: interrupted\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cam.yaml", "long.npy"]

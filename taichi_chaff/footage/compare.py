@@ -24,6 +24,7 @@ from taichi_chaff.footage.positions import position_extents, weighted_span
 from taichi_chaff.footage.readers import CameraSpec, load_camera, read_footage, valid_region
 from taichi_chaff.footage.segment import Cut, Segmenter
 from taichi_chaff.outdir import check_output_dir, open_first
+from taichi_chaff.progress import Display
 
 if TYPE_CHECKING:
     from taichi_chaff.render.renderer import Renderer
@@ -334,9 +335,11 @@ def _report(rows, spec, seg, launch, auto, footage, run_dir) -> str:
 
 
 def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare",
-            run_dir: str | Path | None = None, arch: str = "cpu", intensity: bool = False) -> Path:
+            run_dir: str | Path | None = None, arch: str = "cpu", intensity: bool = False,
+            quiet: bool = True) -> Path:
     """Measure the footage (and the run), then write compare.csv, plots and report.md.
-    ``intensity``: the radiant intensity is required (the camera YAML must give the gain)."""
+    ``intensity``: the radiant intensity is required (the camera YAML must give the gain);
+    ``quiet=False``: a progress display over the frames (progress.py)."""
     spec = load_camera(camera)
     if intensity and spec.gain_counts_per_w_m2_sr is None:
         raise ConfigError(f"--camera {camera}: gain_counts_per_w_m2_sr is needed for --intensity "
@@ -361,19 +364,21 @@ def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare"
     picks = sorted(sim) or list(range(launch, n))
     picks = {picks[int(i)] for i in np.linspace(0, len(picks) - 1, min(MONTAGE_FRAMES, len(picks)))}
     rows, tiles = [], []
-    for j in range(launch, n):
-        cut = seg.segment(frames[j], j)
-        row = dict(t=(j - launch) / spec.frame_rate_hz, frame=j, **measure(cut, spec))
-        if run is not None:
-            row.update({c: np.nan for c in SIM_COLUMNS})
-        outlines = [(cut.mask, (255, 255, 0))]
-        if j in sim:
-            sim_cut = sim_seg.segment(sim[j], j, exclude=cut.excluded, mask_px=cut.mask_px)
-            row.update(against_run(cut, sim_cut, run, j, valid, spec))
-            outlines.append((sim_cut.mask, (255, 0, 255)))
-        rows.append(row)
-        if j in picks:
-            tiles.append(_tile(cut.resid, outlines, row["t"]))
+    with Display("frames", n - launch, quiet=quiet) as bar:
+        for j in range(launch, n):
+            cut = seg.segment(frames[j], j)
+            row = dict(t=(j - launch) / spec.frame_rate_hz, frame=j, **measure(cut, spec))
+            if run is not None:
+                row.update({c: np.nan for c in SIM_COLUMNS})
+            outlines = [(cut.mask, (255, 255, 0))]
+            if j in sim:
+                sim_cut = sim_seg.segment(sim[j], j, exclude=cut.excluded, mask_px=cut.mask_px)
+                row.update(against_run(cut, sim_cut, run, j, valid, spec))
+                outlines.append((sim_cut.mask, (255, 0, 255)))
+            rows.append(row)
+            if j in picks:
+                tiles.append(_tile(cut.resid, outlines, row["t"]))
+            bar.advance()
 
     out.mkdir(parents=True, exist_ok=True)
     names = COLUMNS + (SIM_COLUMNS if run is not None else ())

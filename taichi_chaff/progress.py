@@ -1,4 +1,4 @@
-"""The progress display of the long operations (sweep, calibrate, validate), on stderr."""
+"""The progress display of the long operations (sweep, calibrate, validate, compare), on stderr."""
 
 from __future__ import annotations
 
