@@ -22,8 +22,8 @@ ALLOWED = {
     "driver": {"errors", "outdir", "pipes", "heartbeat", "runtime", "version", "scenario", "physics",
                "render"},
     "footage": {"errors", "outdir", "progress", "runtime", "scenario", "render"},
-    "ops": {"errors", "outdir", "heartbeat", "progress", "runtime", "kernels", "scenario", "physics", "render",
-            "driver", "footage"},
+    "ops": {"errors", "outdir", "heartbeat", "progress", "runtime", "kernels", "scenario", "physics",
+            "render", "driver", "footage"},
 }
 
 
