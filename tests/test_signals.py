@@ -35,14 +35,17 @@ def sets(overrides):
     return [a for o in overrides for a in ("--set", o)]
 
 
-def stop_when(args, cwd: Path, ready, signum, timeout=120, heartbeat_s=3600.0) -> tuple[int, str]:
-    """``taichi-chaff ARGS`` in ``cwd``, sent ``signum`` once ``ready()``: exit code and stderr,
+def stop_when(args, cwd: Path, ready, signum, timeout=120, heartbeat_s=3600.0,
+              group=False) -> tuple[int, str]:
+    """``taichi-chaff ARGS`` in ``cwd``, sent ``signum`` once ``ready()`` (``group``: sent to
+    its whole process group, as a batch scheduler does, and no process of the group may be
+    left after it exits): exit code and stderr,
     less the first run's compile notice (tests/test_heartbeat.py) and the plain progress
     lines (every ``heartbeat_s``; stderr is a file, ``cwd/stderr.txt``, that ``ready`` may read)."""
     env = {**os.environ, "TAICHI_CHAFF_HEARTBEAT_S": str(heartbeat_s)}
     log = open(cwd / "stderr.txt", "w+")
     proc = subprocess.Popen([sys.executable, "-m", "taichi_chaff.cli", *args], cwd=cwd, env=env,
-                            stdout=subprocess.DEVNULL, stderr=log, text=True,
+                            stdout=subprocess.DEVNULL, stderr=log, text=True, start_new_session=group,
                             preexec_fn=lambda: [signal.signal(s, signal.SIG_DFL)
                                                 for s in (signal.SIGTERM, signal.SIGHUP)])
     try:
@@ -50,8 +53,11 @@ def stop_when(args, cwd: Path, ready, signum, timeout=120, heartbeat_s=3600.0) -
         while proc.poll() is None and not ready() and time.monotonic() < deadline:
             time.sleep(0.05)
         assert proc.poll() is None, f"finished before the signal: {(cwd / 'stderr.txt').read_text()}"
-        proc.send_signal(signum)
+        os.killpg(proc.pid, signum) if group else proc.send_signal(signum)
         proc.wait(timeout=60)
+        if group:
+            time.sleep(1.0)
+            assert live_in_group(proc.pid) == [], "a worker is left"
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -60,6 +66,20 @@ def stop_when(args, cwd: Path, ready, signum, timeout=120, heartbeat_s=3600.0) -
     (cwd / "stderr.txt").unlink()
     return proc.returncode, "".join(ln for ln in err.splitlines(True)
                                     if not ln.startswith(("compiling kernels for this machine", "frames: ")))
+
+
+def live_in_group(pgid: int) -> list[int]:
+    """The processes of process group ``pgid`` that still run (not zombies, which an
+    init that does not reap leaves behind), from /proc."""
+    live = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            live.append(int(stat.parent.name))
+    return live
 
 
 def lines(path: Path) -> int:
@@ -134,6 +154,16 @@ def test_serial_sweep_stops_and_resumes(tmp_path, signum, code):
     assert json.loads((out / "manifest.json").read_text())["seeds"] == 1
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["interrupted"] is True and (prov["members"], prov["members_done"]) == (40, len(done))
+
+
+def test_sweep_on_local_workers_stops_with_its_process_group(tmp_path):
+    out = tmp_path / "s"
+    args = ["sweep", *sets(QUICK + ["time.duration_s=1"]), "--vary", "aero.damping_scale=1:4:400",
+            "--workers", "2", "-o", "s", "--no-progress"]
+    rc, err = stop_when(args, tmp_path, lambda: len(_members(out)) >= 2, signal.SIGTERM, group=True)
+    assert (rc, err) == (143, "taichi-chaff: interrupted\n")
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["interrupted"] is True and prov["members_done"] == len(_members(out)) >= 2
 
 
 @pytest.mark.parametrize("signum, code", SIGNALS)
