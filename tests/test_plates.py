@@ -141,6 +141,26 @@ def test_the_models_moment_at_rest_does_no_work_over_a_turn(name):
     assert abs(plates.lift_moment_work(ref, plates.smith_speed(sc))) < 1e-9
 
 
+def test_load_without_added_mass_is_the_model_with_its_added_mass_off():
+    """``ReferenceStep.load(added_mass=False)``, which the pinned plate takes its force
+    from, is the force of the same model with ``aero.added_mass`` off, for a turning plate
+    whose added mass changes the force; with ``added_mass=None`` it is the model's own.
+    Tolerance: rounding (1e-12 relative)."""
+    if "physical" not in MODELS:
+        pytest.skip("no quasi-steady plate model")
+    with_ma = ReferenceStep(plates._base(MODELS["physical"], chaff={"count": 1}))
+    without = ReferenceStep(plates._base({**MODELS["physical"], "added_mass": False}, chaff={"count": 1}))
+    assert with_ma.added_mass > 0.0 and without.added_mass == 0.0
+    v = np.array([[-30.0, -5.0, 2.0]] * 3)
+    q = plates._plate_quat(np.radians([20.0, 50.0, 80.0]))
+    w = np.array([[0.0, 0.0, 40.0]] * 3)
+    ones = np.ones(3)
+    f_off = with_ma.load(v, q, w, ones, ones, added_mass=False)[0]
+    np.testing.assert_allclose(f_off, without.load(v, q, w, ones, ones)[0], rtol=1e-12)
+    f_own = with_ma.load(v, q, w, ones, ones)[0]
+    assert np.max(np.abs(f_own - f_off)) > 1e-6 * np.max(np.abs(f_off))
+
+
 @pytest.mark.parametrize("name", PRESETS + SETTLING[1:])
 def test_the_flow_retards_a_plate_turned_at_smiths_rate(name):
     """Smith (1970) measured free autorotation at omega c / (2 V) = 0.35 (Re 240 000):

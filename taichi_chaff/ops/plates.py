@@ -496,21 +496,15 @@ def _pinned_load(ref: ReferenceStep, v: np.ndarray, q: np.ndarray, w: np.ndarray
     constant rate.
     """
     ones = np.ones(len(q))
-    ma = float(getattr(ref, "added_mass", 0.0))
+    ma = ref.added_mass
     with np.errstate(divide="ignore", invalid="ignore"):  # masked lanes at alpha 0 or 90 deg
+        f, m_b, cbd, vn = ref.load(v, q, w, ones, ones, added_mass=False)
         if ma > 0.0:
-            ref.added_mass = 0.0
-            try:
-                f, m_b, cbd, vn = ref.load(v, q, w, ones, ones)
-            finally:
-                ref.added_mass = ma
             R = Rotation.from_quat(q).as_matrix()
             nd = R[:, :, 1]
             dn = np.cross(np.einsum("nij,nj->ni", R, w), nd)
             f = f - ma * (dn * np.einsum("ij,ij->i", nd, v)[:, None]
                           + nd * np.einsum("ij,ij->i", dn, v)[:, None])
-        else:
-            f, m_b, cbd, vn = ref.load(v, q, w, ones, ones)
     return f, m_b * _SPAN, cbd, vn
 
 

@@ -114,10 +114,10 @@ class ReferenceStep:
         moment = np.cross(arm[:, None] * chord_dir, lift)
         return drag + lift, moment, cbd
 
-    def plate_force(self, vr, R, w, f, ay):
+    def plate_force(self, vr, R, w, f, ay, added_mass: bool = True):
         """The plate model's rotational lift (thin-airfoil C_R, Helmbold's span factor)
-        and added mass on the aerodynamic force f: the force whose quotient by the mass is
-        the acceleration less gravity."""
+        and added mass (where the model has it and ``added_mass``) on the aerodynamic force
+        f: the force whose quotient by the mass is the acceleration less gravity."""
         sc = self.sc
         a, b = sc.chaff.side_a_m, sc.chaff.side_b_m
         nd = R[:, :, 1]
@@ -130,7 +130,7 @@ class ReferenceStep:
         span_factor = ar / (2.0 + np.sqrt(ar * ar + 4.0))
         k = ay * span_factor * 0.25 * sc.aero.rotational_lift_cr * self.rho * a * b * chord * spin
         f = f + k[:, None] * np.cross(w_in, vr)
-        if self.added_mass > 0.0:
+        if added_mass and self.added_mass > 0.0:
             ma, m = self.added_mass, self.mass
             dn = np.cross(wg, nd)
             f = f - ma * (dn * _dot(nd, vr)[:, None] + nd * _dot(dn, vr)[:, None])
@@ -138,10 +138,11 @@ class ReferenceStep:
             f = f - (ma / (m + ma)) * _dot(nd, f + weight)[:, None] * nd
         return f
 
-    def load(self, v, q, w, ax, ay, air=None):
+    def load(self, v, q, w, ax, ay, air=None, added_mass: bool | None = None):
         """Force (ground; with the plate model, mass x (acceleration - gravity)), moment
         (body), broadside cx' and normal air speed |nd . vr| at attitudes q, rates w, in air
-        moving at air (default: the wind)."""
+        moving at air (default: the wind). ``added_mass=False`` leaves the added mass out
+        of the force (None: as the model has it)."""
         if air is None:
             air = np.asarray(self.sc.atmosphere.wind_m_s, dtype=np.float64)
         if not self.terms.aero:
@@ -151,7 +152,7 @@ class ReferenceStep:
         flow = np.zeros((len(v), 2))
         if self.terms.plate:
             vr = v - air
-            f = self.plate_force(vr, R, w, f, ay)
+            f = self.plate_force(vr, R, w, f, ay, added_mass is not False)
             vn = np.abs(_dot(R[:, :, 1], vr)) * self.sc.aero.stream_damping
             flow = np.stack([vn, self.crossflow_friction(vr, R)], -1)
         return f, np.einsum("nji,nj->ni", R, m_g), cbd, flow
