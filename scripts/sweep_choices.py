@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from taichi_chaff.driver.runner import run
-from taichi_chaff.ops.validate import read
 from taichi_chaff.scenario.load import default_scenario_path
+from taichi_chaff.validation.report import read
 
 SCENARIOS = {"sled": "sled_0p7ma.yaml", "aircraft": "aircraft_0p8ma.yaml"}
 TIMES = (0.05, 0.2, 0.5, 0.8, 1.0, 1.5, 2.0)
@@ -244,7 +244,7 @@ def load_csvs(paths) -> list[dict]:
 def comparison_table(rows: list[dict], variant: str | None = None) -> list[str]:
     """Markdown table of both measures (seed mean ± std) against the paper, as
     ``taichi-chaff validate`` prints it, from sweep.csv rows of one scenario."""
-    from taichi_chaff.ops.validate import extents_table
+    from taichi_chaff.validation.report import extents_table
 
     variant = variant or rows[0]["variant"]
     rows = [r for r in rows if r["variant"] == variant]

@@ -9,8 +9,8 @@ import os
 from pathlib import Path
 
 from taichi_chaff.driver.result import RunResult, open_run
-from taichi_chaff.ops.calibrate import Fit
-from taichi_chaff.ops.predict import Prediction
+from taichi_chaff.ensembles.calibrate import Fit
+from taichi_chaff.ensembles.predict import Prediction
 
 PathLike = str | os.PathLike
 
@@ -51,7 +51,7 @@ def predict(scenario=None, *, members: int = 32, out_dir: PathLike | None = None
     of a Dask scheduler. Returns a ``Prediction`` (``.to_xarray()``: the bands over a
     named ``quantile`` axis).
     """
-    from taichi_chaff.ops.predict import predict as _predict
+    from taichi_chaff.ensembles.predict import predict as _predict
 
     return _predict(scenario, members=members, out=out_dir, measured=measured, scheduler=scheduler,
                     workers=workers, overrides=overrides, connect_timeout=connect_timeout,
@@ -71,7 +71,7 @@ def sweep(scenario=None, *, vary: list[str], seeds: int = 1, out_dir: PathLike =
     """
     import xarray as xr
 
-    from taichi_chaff.ops.sweep import sweep as _sweep
+    from taichi_chaff.ensembles.sweep import sweep as _sweep
 
     out = _sweep(scenario, vary, seeds=seeds, out=out_dir, scheduler=scheduler, workers=workers,
                  progress=progress, arch=arch, overrides=overrides, connect_timeout=connect_timeout,
@@ -91,8 +91,8 @@ def calibrate(scenario=None, *, measured: PathLike, fit: list[str], seeds: int =
     ``out_dir`` (new or empty) the fitted scenario, fit.csv, report.md and fit.png are
     written there. Returns a ``Fit`` (``names``, ``value``, ``std``, ``rms_fit``, ...).
     """
-    from taichi_chaff.ops.calibrate import calibrate as _calibrate
-    from taichi_chaff.ops.calibrate import write_outputs
+    from taichi_chaff.ensembles.calibrate import calibrate as _calibrate
+    from taichi_chaff.ensembles.calibrate import write_outputs
     from taichi_chaff.outdir import check_output_dir
 
     if out_dir is not None:

@@ -330,17 +330,17 @@ def _cmd_validate(args) -> int:
         if args.count != 1000 or args.seeds != 1 or args.set:
             raise ConfigError(f"--count, --seeds and --set apply to the paper's tables, not to {flag}")
         if args.plates:
-            from taichi_chaff.ops.plates import run_plates as suite
+            from taichi_chaff.validation.plates.free_fall import run_plates as suite
         else:
-            from taichi_chaff.ops.parts import run_parts as suite
+            from taichi_chaff.validation.parts import run_parts as suite
         out = Path(args.out or flag[2:])
         suite(out, arch=args.arch, threads=args.threads, quiet=args.quiet)
         files = ("plates.json, summary.csv, summary.md, plots" if args.plates
                  else "parts.json, summary.md, parts.png")
         _note(args, f"{flag[2:]} written to {out} ({files})")
         return 0
-    from taichi_chaff.ops.validate import validate
     from taichi_chaff.scenario.load import load_scenario
+    from taichi_chaff.validation.report import validate
 
     if args.seeds < 1 or args.count < 1:
         raise ConfigError("--seeds and --count must be >= 1")
@@ -362,24 +362,24 @@ def _cmd_bench(args) -> int:
 
 def _bench(args) -> int:
     if args.compile:
-        from taichi_chaff.ops.bench_compile import bench_compile
+        from taichi_chaff.bench.compile import bench_compile
 
         bench_compile(arch=args.arch, threads=args.threads)
     elif args.render:
-        from taichi_chaff.ops.bench_render import bench_render
+        from taichi_chaff.bench.render import bench_render
 
         bench_render(args.sizes, arch=args.arch, threads=args.threads)
     elif args.grid:
-        from taichi_chaff.ops.bench_grid import print_grid_bench
+        from taichi_chaff.bench.grid import print_grid_bench
 
         print_grid_bench(args.sizes, args.arch, args.threads)
     elif args.run:
-        from taichi_chaff.ops.bench import bench_run
+        from taichi_chaff.bench.throughput import bench_run
 
         bench_run(args.sizes, arch=args.arch, threads=args.threads,
                   **({} if args.duration is None else {"duration_s": args.duration}))
     else:
-        from taichi_chaff.ops.bench import bench
+        from taichi_chaff.bench.throughput import bench
 
         bench(args.sizes, steps=args.steps, numpy_max=int(args.numpy_max), arch=args.arch,
               threads=args.threads)
@@ -387,7 +387,7 @@ def _bench(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from taichi_chaff.ops.sweep import MembersFailed, sweep
+    from taichi_chaff.ensembles.sweep import MembersFailed, sweep
 
     if args.seeds < 1:
         raise ConfigError("--seeds: must be >= 1")
@@ -404,8 +404,8 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_predict(args) -> int:
-    from taichi_chaff.ops.predict import predict
-    from taichi_chaff.ops.sweep import MembersFailed
+    from taichi_chaff.ensembles.predict import predict
+    from taichi_chaff.ensembles.sweep import MembersFailed
 
     try:
         pred = predict(args.scenario, members=args.members, out=args.out, measured=args.measured,
@@ -423,7 +423,7 @@ def _cmd_predict(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    from taichi_chaff.ops.calibrate import calibrate, read_measured, write_outputs
+    from taichi_chaff.ensembles.calibrate import calibrate, read_measured, write_outputs
     from taichi_chaff.outdir import check_output_dir
 
     read_measured(args.measured)  # fail fast, before any simulation

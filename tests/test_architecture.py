@@ -13,6 +13,7 @@ ALLOWED = {
     "outdir": {"errors"},
     "pipes": set(),
     "heartbeat": set(),
+    "progress": {"heartbeat"},
     "runtime": {"errors", "heartbeat"},
     "kernels": set(),
     "scenario": {"errors"},
@@ -21,8 +22,9 @@ ALLOWED = {
     "driver": {"errors", "outdir", "pipes", "heartbeat", "runtime", "version", "scenario", "physics",
                "render"},
     "footage": {"errors", "outdir", "runtime", "scenario", "render"},
-    "ops": {"errors", "outdir", "heartbeat", "runtime", "kernels", "scenario", "physics", "render", "driver",
-            "footage"},
+    "validation": {"errors", "outdir", "progress", "scenario", "physics", "driver"},
+    "ensembles": {"errors", "outdir", "progress", "scenario", "render", "driver", "footage"},
+    "bench": {"errors", "runtime", "kernels", "scenario", "physics", "render", "driver"},
 }
 
 

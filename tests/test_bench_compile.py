@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from taichi_chaff.ops.bench_compile import bench_compile
+from taichi_chaff.bench.compile import bench_compile
 
 TINY = ["--set", "chaff.count=8", "--set", "aero.enabled=false", "--set", "time.duration_s=0.05",
         "--set", "cameras=[]"]

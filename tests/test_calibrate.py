@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from taichi_chaff.driver.runner import run
+from taichi_chaff.ensembles.calibrate import calibrate, parameter_std, read_measured, write_outputs
+from taichi_chaff.ensembles.sweep import member_seed
 from taichi_chaff.errors import ConfigError
-from taichi_chaff.ops.calibrate import calibrate, parameter_std, read_measured, write_outputs
-from taichi_chaff.ops.sweep import member_seed
 from taichi_chaff.scenario.load import load_scenario
 
 # Over the sled scenario: a steel-like foil, damping scale 1 and no imagers.

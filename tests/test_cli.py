@@ -307,7 +307,7 @@ def test_yaml_exponent_values_accepted():
 def test_bench_run_times_the_duration_asked():
     """`bench --run --duration`: the dense phase to its end, then the rest to the duration,
     with every accepted step counted (the every-step refreshes alone are 1000 steps)."""
-    from taichi_chaff.ops.bench import run_rates
+    from taichi_chaff.bench.throughput import run_rates
 
     row = run_rates(64, 0.1, "cpu", None)
     assert row["dense"]["until_s"] == pytest.approx(0.05)

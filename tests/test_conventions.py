@@ -14,8 +14,9 @@ import pytest
 import yaml
 
 from taichi_chaff import cli
+from taichi_chaff.bench import grid as bench_grid
+from taichi_chaff.bench import throughput as bench
 from taichi_chaff.driver import rundir
-from taichi_chaff.ops import bench, bench_grid
 from taichi_chaff.scenario.load import shipped_scenarios
 
 from helpers import ISOLATED, run_cli

@@ -213,7 +213,7 @@ def test_memory_probe_reports_its_own_peak_not_its_parents():
     which Linux carries over the fork and exec, gave the parent's: docs/performance.md,
     "Large N")."""
     held = np.ones(100_000_000)  # 800 MB, touched
-    code = "from taichi_chaff.ops.bench import peak_memory_bytes; print(peak_memory_bytes())"
+    code = "from taichi_chaff.bench.throughput import peak_memory_bytes; print(peak_memory_bytes())"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]

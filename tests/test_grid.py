@@ -279,7 +279,7 @@ def test_bench_points_hold_about_20_neighbours_and_match_brute_force(bench):
     """The benchmark's box gives the ~20 neighbours within the cutoff that the issue
     specifies (20 in the bulk, fewer near the faces: 18.3 at N = 1e4), and its grid pass
     counts exactly what its brute-force pass counts."""
-    from taichi_chaff.ops.bench_grid import random_points, time_taichi
+    from taichi_chaff.bench.grid import random_points, time_taichi
 
     row = time_taichi(random_points(4000), brute=True)
     assert row["counts_match_brute"]

@@ -13,11 +13,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from taichi_chaff.errors import ConfigError
-from taichi_chaff.ops.parts import packet_ode
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.physics.packets import PacketLayout, PacketModel, layout, packed_cloud
 from taichi_chaff.physics.reference import ReferenceStep
 from taichi_chaff.physics.solver import Simulation
+from taichi_chaff.validation.parts import packet_ode
 
 from helpers import isolated, random_unit_quat, scenario
 

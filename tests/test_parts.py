@@ -1,11 +1,18 @@
-"""``validate --parts`` (ops/parts.py): one foil's relaxation against Lin, Letchford &
+"""``validate --parts`` (validation/parts.py): one foil's relaxation against Lin, Letchford &
 Holmes's law within the stated factor (LIN_FACTOR), the law's own distances, and the
 command's flags."""
 
 import numpy as np
 import pytest
 
-from taichi_chaff.ops.parts import BRICK_TOL, LIN_C, LIN_FACTOR, brick_drag, lin_law_distance, relaxation
+from taichi_chaff.validation.parts import (
+    BRICK_TOL,
+    LIN_C,
+    LIN_FACTOR,
+    brick_drag,
+    lin_law_distance,
+    relaxation,
+)
 
 from helpers import run_cli
 

@@ -16,10 +16,10 @@ import pytest
 from scipy.optimize import brentq
 
 from taichi_chaff.cli import main
-from taichi_chaff.ops import plates
 from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.reference import ReferenceStep
+from taichi_chaff.validation.plates import free_fall as plates
 
 G = 9.80665
 MODELS = plates.models()

@@ -12,10 +12,10 @@ import pytest
 
 import taichi_chaff
 from taichi_chaff import cli
+from taichi_chaff.ensembles.calibrate import Measured
+from taichi_chaff.ensembles.predict import QUANTILES, design, first_order, predict
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.footage.simulated import MEASURES
-from taichi_chaff.ops.calibrate import Measured
-from taichi_chaff.ops.predict import QUANTILES, design, first_order, predict
 from taichi_chaff.scenario.load import load_scenario
 
 UNCERTAINTY = [{"key": "chaff.density_kg_m3", "dist": "uniform", "low": 2500.0, "high": 3000.0},
@@ -212,7 +212,7 @@ def test_band_covers_a_synthetic_truth_about_90_percent(tmp_path):
 def test_measured_camera_compares_with_the_image_based_bands():
     """--measured-camera: the measured extents meet that camera's img_<camera>_* bands
     (footage against footage-like measures), not the cloud's 3-D extents."""
-    from taichi_chaff.ops.predict import Prediction
+    from taichi_chaff.ensembles.predict import Prediction
 
     rng = np.random.default_rng(3)
     t = np.linspace(0.0, 1.0, 11)

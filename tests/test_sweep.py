@@ -15,8 +15,8 @@ import pytest
 import xarray as xr
 
 from taichi_chaff import cli
+from taichi_chaff.ensembles.sweep import MembersFailed, member_seed, parse_vary, plan, run_member, sweep
 from taichi_chaff.errors import ConfigError, UserError
-from taichi_chaff.ops.sweep import MembersFailed, member_seed, parse_vary, plan, run_member, sweep
 from taichi_chaff.scenario.load import load_scenario
 
 # Over the sled scenario: a steel-like foil, the physical arm and no imagers.
@@ -83,7 +83,7 @@ def flaky_member(base, member, out, arch):
 
 def test_local_cluster_equals_serial_retries_and_names_failures(serial, tmp_path, monkeypatch,
                                                                 capsys):
-    monkeypatch.setattr("taichi_chaff.ops.sweep.run_member", flaky_member)
+    monkeypatch.setattr("taichi_chaff.ensembles.sweep.run_member", flaky_member)
     with pytest.raises(MembersFailed) as failure:
         sweep(TINY, VARY, seeds=2, out=tmp_path / "d", workers=2, progress=False)
     assert failure.value.failed == {2: "its worker process died"}
@@ -154,7 +154,7 @@ def test_serial_member_failing_twice_is_named_and_the_others_kept(tmp_path, monk
             raise FloatingPointError(f"non-finite state\nin member {member.index}")
         return run_member(base, member, out, arch)
 
-    monkeypatch.setattr("taichi_chaff.ops.sweep.run_member", failing)
+    monkeypatch.setattr("taichi_chaff.ensembles.sweep.run_member", failing)
     rc, err = cli_sweep(capsys, tmp_path / "s", "--vary", VARY[0], "--seeds", "2", "--workers", "0")
     assert tries == [0, 1, 1, 2, 2, 3]
     assert rc == 1 and len(err) == 2, err
@@ -172,7 +172,7 @@ def test_ctrl_c_is_one_line_and_the_sweep_resumes(tmp_path, monkeypatch, capsys)
         return run_member(base, member, out, arch)
 
     args = "--vary", VARY[0], "--seeds", "2", "--workers", "0"
-    monkeypatch.setattr("taichi_chaff.ops.sweep.run_member", interrupted)
+    monkeypatch.setattr("taichi_chaff.ensembles.sweep.run_member", interrupted)
     assert cli_sweep(capsys, tmp_path / "s", *args) == (130, ["taichi-chaff: interrupted"])
     assert members_done(tmp_path / "s") == ["00000.csv", "00001.csv"]
     monkeypatch.undo()

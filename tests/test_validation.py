@@ -16,8 +16,8 @@ from __future__ import annotations
 import pytest
 
 from taichi_chaff.driver.runner import run
-from taichi_chaff.ops.validate import read
 from taichi_chaff.scenario.load import default_scenario_path
+from taichi_chaff.validation.report import read
 
 pytestmark = pytest.mark.slow
 

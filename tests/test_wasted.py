@@ -105,7 +105,7 @@ def test_predict_below_20_members_warns_that_the_band_is_rough(capsys, tmp_path)
                                     "-o", str(tmp_path / "p"), *sets(small)])
     assert rc == 0 and err == ("taichi-chaff: warning: --members 3: a 5-95 % band from fewer than 20 "
                                "members is rough (its outer quantiles rest on one or two members)\n")
-    from taichi_chaff.ops.predict import predict
+    from taichi_chaff.ensembles.predict import predict
 
     with pytest.warns(RunWarning, match="fewer than 20"):
         predict({"chaff": {"count": 10}, "cameras": [], "time": {"duration_s": 0.02,

@@ -8,9 +8,9 @@ import math
 import pytest
 
 from taichi_chaff.cli import main
+from taichi_chaff.ensembles.sweep import parse_vary
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.footage.readers import load_camera
-from taichi_chaff.ops.sweep import parse_vary
 from taichi_chaff.scenario.load import apply_overrides, load_scenario, load_yaml
 
 

@@ -2,7 +2,7 @@
 
 The members are a Latin hypercube over the inputs' quantiles (scipy.stats.qmc), drawn
 from the master seed, each with its own seed from (master seed, index); they run on the
-sweep's machinery (``ops.sweep.run_members``: Dask or serial, resume, retries), so the
+sweep's machinery (``ensembles.sweep.run_members``: Dask or serial, resume, retries), so the
 bands repeat bit for bit whatever the worker count. Each member is one ordinary run
 without a run directory; with cameras, it also gives the cloud's radiant intensity at
 the output times (``Radiometry.intensity`` on its snapshots; no frames are rendered),
@@ -31,9 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from taichi_chaff.driver.extents import COLUMNS
-from taichi_chaff.errors import ConfigError, RunWarning
-from taichi_chaff.ops.calibrate import Measured, read_measured
-from taichi_chaff.ops.sweep import (
+from taichi_chaff.ensembles.calibrate import Measured, read_measured
+from taichi_chaff.ensembles.sweep import (
     ALIGNED,
     Member,
     MembersFailed,
@@ -42,6 +41,7 @@ from taichi_chaff.ops.sweep import (
     run_members,
     write_member,
 )
+from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.outdir import check_output_dir
 from taichi_chaff.scenario.load import load_scenario
 from taichi_chaff.scenario.schema import Scenario

@@ -39,13 +39,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from taichi_chaff.ops.progress import Display  # noqa: E402
 from taichi_chaff.outdir import check_output_dir  # noqa: E402
 from taichi_chaff.physics.aero import scenario_table  # noqa: E402
 from taichi_chaff.physics.atmosphere import isa  # noqa: E402
 from taichi_chaff.physics.launcher import CloudState, triad_from_angles  # noqa: E402
 from taichi_chaff.physics.reference import ReferenceStep  # noqa: E402
 from taichi_chaff.physics.solver import G0, Simulation  # noqa: E402
+from taichi_chaff.progress import Display  # noqa: E402
 from taichi_chaff.scenario.load import default_scenario_path, load_scenario  # noqa: E402
 from taichi_chaff.scenario.schema import Aero, Scenario  # noqa: E402
 

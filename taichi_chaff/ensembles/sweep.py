@@ -35,8 +35,8 @@ import numpy as np
 
 from taichi_chaff.driver.extents import COLUMNS
 from taichi_chaff.errors import ConfigError, UserError
-from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_dir, open_first
+from taichi_chaff.progress import Display
 from taichi_chaff.scenario.load import key_takes_integers, load_scenario, load_yaml
 from taichi_chaff.scenario.schema import Scenario
 

@@ -19,11 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from taichi_chaff.driver.runner import run_whole
-from taichi_chaff.ops.paper import read
-from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_file
 from taichi_chaff.physics.aero import load_table
+from taichi_chaff.progress import Display
 from taichi_chaff.scenario.load import default_scenario_path
+from taichi_chaff.validation.paper import read
 
 B_CHORD = 0.030  # Table 1 chord: sideslip 90 deg, flow along the 30 mm side
 MEASURES = (("len", "max-min"), ("p98", "1-99 % span"))

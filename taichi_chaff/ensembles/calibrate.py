@@ -21,10 +21,10 @@ import yaml
 from scipy.optimize import least_squares
 from scipy.stats import qmc
 
+from taichi_chaff.ensembles.sweep import member_seed
 from taichi_chaff.errors import ConfigError, RunWarning
-from taichi_chaff.ops.progress import Display
-from taichi_chaff.ops.sweep import member_seed
 from taichi_chaff.outdir import open_first
+from taichi_chaff.progress import Display
 from taichi_chaff.scenario.load import check_input_size, load_scenario
 from taichi_chaff.scenario.schema import Scenario
 

@@ -1,7 +1,7 @@
 """``taichi-chaff bench --compile``: the wait for compiled kernels, each series of runs
 from an empty kernel cache (docs/performance.md, "Compilation").
 
-Every run is a fresh process (``python -m taichi_chaff.ops.bench_compile OUT -- ARGS``:
+Every run is a fresh process (``python -m taichi_chaff.bench.compile OUT -- ARGS``:
 ``taichi-chaff -q run ARGS`` with each kernel launch watched) with Taichi's offline cache
 in a new temporary directory (``TI_OFFLINE_CACHE_FILE_PATH``), shared by the runs of one
 series: its wall time, the kernel variants it built (a kernel's first launch with a new
@@ -46,7 +46,7 @@ def timed_run(cache: Path, args: list[str], arch: str, threads: int | None) -> d
     extra = ["--arch", arch] + (["--threads", str(threads)] if threads else [])
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "taichi_chaff.ops.bench_compile", f"{out}/launches.json",
+        subprocess.run([sys.executable, "-m", "taichi_chaff.bench.compile", f"{out}/launches.json",
                         "--", "-o", f"{out}/run", *args, *extra], check=True,
                        env={**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(cache)})
         wall = time.perf_counter() - t0

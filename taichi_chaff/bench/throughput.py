@@ -13,10 +13,10 @@ import time
 import numpy as np
 
 from taichi_chaff import runtime
+from taichi_chaff.bench.grid import GRID_SIZES, bench_grid, best_of, random_points
 from taichi_chaff.driver.resources import run_memory_bytes
 from taichi_chaff.driver.schedule import schedule
 from taichi_chaff.errors import ConfigError
-from taichi_chaff.ops.bench_grid import GRID_SIZES, bench_grid, best_of, random_points
 from taichi_chaff.physics.launcher import initial_cloud
 from taichi_chaff.physics.reference import ReferenceStep
 from taichi_chaff.physics.solver import Simulation
@@ -164,7 +164,7 @@ def peak_memory_bytes() -> int:
 
 _PEAK_MEMORY = """
 import sys
-from taichi_chaff.ops.bench import peak_memory_bytes
+from taichi_chaff.bench.throughput import peak_memory_bytes
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import load_scenario
 sim = Simulation(load_scenario(None, [f"chaff.count={sys.argv[1]}"]), arch=sys.argv[2])
