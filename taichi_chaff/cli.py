@@ -330,7 +330,7 @@ def _cmd_validate(args) -> int:
         if args.count != 1000 or args.seeds != 1 or args.set:
             raise ConfigError(f"--count, --seeds and --set apply to the paper's tables, not to {flag}")
         if args.plates:
-            from taichi_chaff.validation.plates.free_fall import run_plates as suite
+            from taichi_chaff.validation.plates.suite import run_plates as suite
         else:
             from taichi_chaff.validation.parts import run_parts as suite
         out = Path(args.out or flag[2:])

@@ -1,8 +1,11 @@
-"""The stages import one way (docs/architecture.md), with no cycle and no module reload."""
+"""The stages import one way (docs/architecture.md), with no cycle and no module reload;
+matplotlib is imported by the first figure, in one place."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -17,13 +20,14 @@ ALLOWED = {
     "runtime": {"errors", "heartbeat"},
     "kernels": set(),
     "scenario": {"errors"},
+    "plots": {"scenario"},
     "physics": {"errors", "runtime", "kernels", "scenario"},
     "render": {"errors", "pipes", "runtime", "kernels", "scenario", "physics.atmosphere"},
-    "driver": {"errors", "outdir", "pipes", "heartbeat", "runtime", "version", "scenario", "physics",
+    "driver": {"errors", "outdir", "pipes", "heartbeat", "runtime", "version", "scenario", "plots", "physics",
                "render"},
-    "footage": {"errors", "outdir", "runtime", "scenario", "render"},
-    "validation": {"errors", "outdir", "progress", "scenario", "physics", "driver"},
-    "ensembles": {"errors", "outdir", "progress", "scenario", "render", "driver", "footage"},
+    "footage": {"errors", "outdir", "runtime", "scenario", "plots", "render"},
+    "validation": {"errors", "outdir", "progress", "scenario", "plots", "physics", "driver"},
+    "ensembles": {"errors", "outdir", "progress", "scenario", "plots", "render", "driver", "footage"},
     "bench": {"errors", "runtime", "kernels", "scenario", "physics", "render", "driver"},
 }
 
@@ -90,3 +94,36 @@ def test_no_import_cycle():
 def test_nothing_reloads_a_module():
     for p in [*(ROOT / "taichi_chaff").rglob("*.py"), *(ROOT / "kernels").glob("*.py")]:
         assert "reload(" not in p.read_text(), p
+
+
+def _runtime_imports_of_matplotlib(path: Path) -> list[int]:
+    """Lines of the file that import matplotlib, but for those under ``if TYPE_CHECKING``."""
+    tree = ast.parse(path.read_text())
+    typing_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+                   and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
+                   for n in ast.walk(node)}
+    names = lambda n: [a.name for a in n.names] if isinstance(n, ast.Import) else [n.module or ""]  # noqa: E731
+    return [n.lineno for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
+            and id(n) not in typing_only and any(m.split(".")[0] == "matplotlib" for m in names(n))]
+
+
+def test_matplotlib_is_imported_in_one_place():
+    found = {str(p.relative_to(ROOT)): lines for p in (ROOT / "taichi_chaff").rglob("*.py")
+             if (lines := _runtime_imports_of_matplotlib(p))}
+    assert list(found) == ["taichi_chaff/plots/backend.py"], found
+
+
+def test_no_module_imports_matplotlib_before_a_figure():
+    """The package, its command line, and every other module import matplotlib only when
+    a figure is drawn (a run draws its figures in the figure worker)."""
+    mods = sorted(m for m in _modules() if not m.endswith("__main__"))
+    code = ("import importlib, sys\n"
+            "import taichi_chaff\n"
+            "print('matplotlib' in sys.modules)\n"
+            "import taichi_chaff.cli\n"
+            "print('matplotlib' in sys.modules)\n"
+            f"for m in {mods!r}:\n"
+            "    importlib.import_module(m)\n"
+            "print('matplotlib' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False", "False"], out.stdout

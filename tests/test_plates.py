@@ -19,10 +19,10 @@ from taichi_chaff.cli import main
 from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.reference import ReferenceStep
-from taichi_chaff.validation.plates import free_fall as plates
+from taichi_chaff.validation.plates import autorotation, free_fall, release, rig, suite
 
 G = 9.80665
-MODELS = plates.models()
+MODELS = rig.models()
 PRESETS = [m for m in ("paper", "physical") if m in MODELS]
 # the variants whose strip damping settles a pinned or falling plate at a static trim
 SETTLING = [m for m in ("paper", "physical_stream") if m in MODELS]
@@ -50,12 +50,12 @@ def test_classifier_reads_the_four_regimes_from_synthetic_series():
     flutter = np.radians(80.0 * np.sin(2 * np.pi * 1.5 * t))  # bounded, 6 reversals
     tumble = 12.0 * t + 0.3 * np.sin(12.0 * t)  # monotonic, 3.8 turns
     chaotic = np.where(t < 1.0, 12.0 * t, 12.0 - 12.0 * (t - 1.0))  # turns over, then back
-    assert plates.classify(t, flat).regime == "steady"
-    assert plates.classify(t, flutter).regime == "fluttering"
-    assert plates.classify(t, tumble).regime == "tumbling"
-    assert plates.classify(t, chaotic).regime == "chaotic"
+    assert free_fall.classify(t, flat).regime == "steady"
+    assert free_fall.classify(t, flutter).regime == "fluttering"
+    assert free_fall.classify(t, tumble).regime == "tumbling"
+    assert free_fall.classify(t, chaotic).regime == "chaotic"
     drift = np.radians(60.0 * t)  # one way, a third of a turn: not yet any regime
-    assert plates.classify(t, drift).regime == "unsettled"
+    assert free_fall.classify(t, drift).regime == "unsettled"
 
 
 @pytest.mark.parametrize("name", TUMBLING)
@@ -66,10 +66,10 @@ def test_shipped_foil_tumbles_as_in_the_experiments(name):
     physical arm, the strip damping unscaled) tumble there: every foil turns the same
     way, more than a turn per window. Tolerance: the regime only (a qualitative
     observation in the experiments)."""
-    p, _ = plates.free_fall_point(name, MODELS[name], plates.SHIPPED_DENSITY)
-    fr = plates.froude(p.terminal_m_s, p.chord_m)
-    assert fr > plates.BELMONTE_FR_C + plates.BELMONTE_FR_C_ERR
-    assert p.regimes == ["tumbling"] * len(plates.FREE_FALL_PITCH_DEG)
+    p, _ = free_fall.free_fall_point(name, MODELS[name], free_fall.SHIPPED_DENSITY)
+    fr = free_fall.froude(p.terminal_m_s, p.chord_m)
+    assert fr > free_fall.BELMONTE_FR_C + free_fall.BELMONTE_FR_C_ERR
+    assert p.regimes == ["tumbling"] * len(free_fall.FREE_FALL_PITCH_DEG)
 
 
 @pytest.mark.skipif("paper" not in MODELS, reason="needs the paper preset")
@@ -80,7 +80,7 @@ def test_paper_preset_falls_broadside_at_the_terminal_speed():
     90 deg), and the foil released flat descends broadside. Then its descent speed is
     the terminal speed sqrt(2 m g / (rho S C_N)) within 1 %: the foil stays within 5 deg
     of broadside, where cx' = C_N sin(alpha) differs from C_N by under 0.4 %."""
-    p, _ = plates.free_fall_point("paper", MODELS["paper"], plates.SHIPPED_DENSITY)
+    p, _ = free_fall.free_fall_point("paper", MODELS["paper"], free_fall.SHIPPED_DENSITY)
     assert p.regime == "steady" and "tumbling" not in p.regimes
     assert p.alpha_deg > 85.0
     assert p.descent_m_s == pytest.approx(p.terminal_m_s, rel=0.01)
@@ -97,14 +97,14 @@ def test_free_stream_damping_glides_at_the_trim_of_the_table():
     Tolerances: 1 deg on the angles (the table is interpolated on a 2.5 deg grid), 2 % on
     the descent speed (the residual transient over the window)."""
     aero = MODELS["physical_stream"]
-    p, _ = plates.free_fall_point("physical_stream", aero, plates.SHIPPED_DENSITY)
-    sc = plates.free_fall_scenario(aero, plates.SHIPPED_DENSITY, 1, 1.0, 1e-3)
+    p, _ = free_fall.free_fall_point("physical_stream", aero, free_fall.SHIPPED_DENSITY)
+    sc = free_fall.free_fall_scenario(aero, free_fall.SHIPPED_DENSITY, 1, 1.0, 1e-3)
     trim = _table_trim(sc)
     cx, cy, _ = (float(c) for c in scenario_table(sc.aero).lookup(0.1, trim, 0.0))
     gamma = math.degrees(math.atan2(cx, cy))
     c = sc.chaff
     speed = math.sqrt(2 * c.mass_kg * G / (_rho(sc) * c.side_a_m * c.side_b_m * math.hypot(cx, cy)))
-    assert p.regimes == ["steady"] * len(plates.FREE_FALL_PITCH_DEG)
+    assert p.regimes == ["steady"] * len(free_fall.FREE_FALL_PITCH_DEG)
     assert p.alpha_deg == pytest.approx(trim, abs=1.0)
     assert p.glide_deg == pytest.approx(gamma, abs=1.0)
     assert p.descent_m_s == pytest.approx(speed * math.sin(math.radians(gamma)), rel=0.02)
@@ -120,11 +120,11 @@ def test_flutter_to_tumble_transition_against_belmonte():
     descent or terminal, are ours), and the plate (3-D, aspect ratio 1.2, in air) is not
     their strip. The variants whose damping settles the plate at a trim never tumble."""
     for name in MODELS:
-        points, _ = plates.free_fall_sweep(name, MODELS[name])
+        points, _ = free_fall.free_fall_sweep(name, MODELS[name])
         if name in TUMBLING:
-            t = plates.transition(points)
+            t = free_fall.transition(points)
             assert t.froude is not None, (name, t.note)
-            assert plates.BELMONTE_FR_C / 2 < t.froude < 2 * plates.BELMONTE_FR_C, (name, t.note)
+            assert free_fall.BELMONTE_FR_C / 2 < t.froude < 2 * free_fall.BELMONTE_FR_C, (name, t.note)
         else:
             assert all(p.regime != "tumbling" for p in points), name
 
@@ -136,9 +136,9 @@ def test_the_models_moment_at_rest_does_no_work_over_a_turn(name):
     its attitude alone, with the plate's symmetry M(theta + pi) = M(theta), so over a
     full turn it does no work (it is the gradient of a periodic potential). Tolerance:
     1e-9 q S c, rounding of a 1440-point mean of terms of order 1."""
-    sc = plates._base(MODELS[name], chaff={"count": 1})
+    sc = rig.base_scenario(MODELS[name], chaff={"count": 1})
     ref = ReferenceStep(sc)
-    assert abs(plates.lift_moment_work(ref, plates.smith_speed(sc))) < 1e-9
+    assert abs(autorotation.lift_moment_work(ref, autorotation.smith_speed(sc))) < 1e-9
 
 
 def test_load_without_added_mass_is_the_model_with_its_added_mass_off():
@@ -148,11 +148,12 @@ def test_load_without_added_mass_is_the_model_with_its_added_mass_off():
     Tolerance: rounding (1e-12 relative)."""
     if "physical" not in MODELS:
         pytest.skip("no quasi-steady plate model")
-    with_ma = ReferenceStep(plates._base(MODELS["physical"], chaff={"count": 1}))
-    without = ReferenceStep(plates._base({**MODELS["physical"], "added_mass": False}, chaff={"count": 1}))
+    one = {"count": 1}
+    with_ma = ReferenceStep(rig.base_scenario(MODELS["physical"], chaff=one))
+    without = ReferenceStep(rig.base_scenario({**MODELS["physical"], "added_mass": False}, chaff=one))
     assert with_ma.added_mass > 0.0 and without.added_mass == 0.0
     v = np.array([[-30.0, -5.0, 2.0]] * 3)
-    q = plates._plate_quat(np.radians([20.0, 50.0, 80.0]))
+    q = autorotation._plate_quat(np.radians([20.0, 50.0, 80.0]))
     w = np.array([[0.0, 0.0, 40.0]] * 3)
     ones = np.ones(3)
     f_off = with_ma.load(v, q, w, ones, ones, added_mass=False)[0]
@@ -168,11 +169,11 @@ def test_the_flow_retards_a_plate_turned_at_smiths_rate(name):
     drives the rotation. Here the mean torque over a revolution is a retarding one at
     every rate, 0.05 to 0.8: the damping is all the rate adds to the moment. Tolerance:
     the sign only; its size, q S c times 1e-3 to 1e2, is in docs/plates.md."""
-    sc = plates._base(MODELS[name], chaff={"count": 1})
+    sc = rig.base_scenario(MODELS[name], chaff={"count": 1})
     ref = ReferenceStep(sc)
-    speed = plates.smith_speed(sc)
-    for rate in (0.05, 0.2, plates.SMITH_RATE, 0.8):
-        cm, _, _ = plates.driven(ref, speed, rate)
+    speed = autorotation.smith_speed(sc)
+    for rate in (0.05, 0.2, autorotation.SMITH_RATE, 0.8):
+        cm, _, _ = autorotation.driven(ref, speed, rate)
         assert cm < 0.0, (rate, cm)
 
 
@@ -185,10 +186,10 @@ def test_a_pinned_plate_released_at_smiths_rate_spins_down(name):
     (the paper preset, the free-stream damping) it has settled at a trim of the static
     moment by then: the table's mid-chord crossing with the physical arm, edge-on or
     broadside with the mirrored one, within 2 deg (the oscillation about it left)."""
-    a = plates.autorotation(name, MODELS[name], flow_times=200.0, driven_rates=())
+    a = autorotation.autorotation(name, MODELS[name], flow_times=200.0, driven_rates=())
     assert abs(a.turns_last_tenth) < 0.5
     if name in SETTLING:
-        sc = plates._base(MODELS[name], chaff={"count": 1})
+        sc = rig.base_scenario(MODELS[name], chaff={"count": 1})
         trims = [_table_trim(sc)] if sc.aero.cp_arm == "physical" else [0.0, 90.0]
         assert abs(a.rate_end) < 0.01
         assert min(abs(a.alpha_end_deg - t) for t in trims) < 2.0, (a.alpha_end_deg, trims)
@@ -202,10 +203,10 @@ def test_mean_force_of_the_turning_plate(name):
     (the physical preset's rotational lift), in the Magnus sense Smith's lift has.
     Tolerances: 1e-3 on the drag (720 attitudes against 3600), 1e-9 on a mean lift that
     the plate's symmetry makes zero."""
-    sc = plates._base(MODELS[name], chaff={"count": 1})
+    sc = rig.base_scenario(MODELS[name], chaff={"count": 1})
     ref = ReferenceStep(sc)
-    speed = plates.smith_speed(sc)
-    _, cl, cd = plates.driven(ref, speed, plates.SMITH_RATE)
+    speed = autorotation.smith_speed(sc)
+    _, cl, cd = autorotation.driven(ref, speed, autorotation.SMITH_RATE)
     theta = np.linspace(0.0, 180.0, 3600, endpoint=False)
     alpha = np.degrees(np.arcsin(np.abs(np.sin(np.radians(theta)))))
     mach = speed / isa(0.0).sound_speed_m_s
@@ -231,11 +232,11 @@ def test_release_at_mach_07_lies_between_the_broadside_and_edge_on_flights(name)
     they turn. With the physical arm (physical) every foil pitches up to its trim within
     a few milliseconds."""
     pitches = (0.0, 30.0, 60.0, 75.0, 90.0)  # as many foils as the free fall: its kernels
-    r, _ = plates.release(name, MODELS[name], pitch_deg=pitches, duration=3.0)
+    r, _ = release.release(name, MODELS[name], pitch_deg=pitches, duration=3.0)
     d = np.asarray(r.distance_m)
     assert np.all(np.isfinite(r.time_s))
     assert np.all(d >= 0.98 * r.bound_broadside_m), d
-    sc = plates._base(MODELS[name])
+    sc = rig.base_scenario(MODELS[name])
     if sc.aero.cp_arm == "reversed":
         flight = np.asarray(r.time_s)
         assert np.all(np.asarray(r.edge_on_s)[:3] > 0.95 * flight[:3])
@@ -259,6 +260,6 @@ def test_plates_checks_its_output_directory_first(tmp_path, monkeypatch, capsys)
     def forbidden(*a, **k):
         raise AssertionError("computed before the output check")
 
-    monkeypatch.setattr(plates, "free_fall_sweep", forbidden)
+    monkeypatch.setattr(suite, "free_fall_sweep", forbidden)
     assert main(["validate", "--plates", "-o", str(tmp_path / "taken")]) == 2
     assert "not empty" in capsys.readouterr().err

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from taichi_chaff.driver.plots import VIEWS, cloud_figure, ground_height
 from taichi_chaff.footage.compare import STRETCH, stretch
+from taichi_chaff.plots.run import VIEWS, cloud_figure, ground_height
 from taichi_chaff.render import frames
 from taichi_chaff.scenario.load import load_scenario
 

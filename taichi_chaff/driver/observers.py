@@ -8,7 +8,7 @@ the order of their definition.
 
 Files are flushed at every output time, so an interrupted run leaves a valid run
 directory holding the times finished so far. Figures are drawn by a worker process
-beside the run (``Run.plot_worker``), which the driver closes after the outputs; a figure
+beside the run (``Run.figure_worker``), which the driver closes after the outputs; a figure
 that fails there fails the run (docs/performance.md, "Outputs off the critical path").
 """
 
@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 from taichi_chaff.driver.extents import COLUMNS, extents_row
-from taichi_chaff.driver.jobs import PlotWorker
+from taichi_chaff.driver.figure_worker import FigureWorker
 from taichi_chaff.driver.rundir import SNAPSHOT_FIELDS, provenance
 from taichi_chaff.driver.schedule import Schedule
 from taichi_chaff.errors import RunWarning
@@ -56,13 +56,13 @@ class Run:
     steps_done: int = 0
     started: dt.datetime = field(default_factory=lambda: dt.datetime.now(dt.timezone.utc))
     t0: float = field(default_factory=time.perf_counter)
-    jobs: PlotWorker | None = None  # figures drawn beside the run; the driver closes it last
+    figures: FigureWorker | None = None  # figures drawn beside the run; the driver closes it last
 
-    def plot_worker(self) -> PlotWorker:
-        """The run's figure worker (driver/jobs.py), started by the first output that asks."""
-        if self.jobs is None:
-            self.jobs = PlotWorker()
-        return self.jobs
+    def figure_worker(self) -> FigureWorker:
+        """The run's figure worker (driver/figure_worker.py), started by the first output that asks."""
+        if self.figures is None:
+            self.figures = FigureWorker()
+        return self.figures
 
     @property
     def frames(self) -> dict[int, list[int]]:
@@ -269,7 +269,7 @@ class Intensity(Output):
         if self.run.plots and any(self.rows.values()):
             columns = {name: {c: [row[c] for row in rows] for c in self.columns}
                        for name, rows in self.rows.items()}
-            self.run.plot_worker().submit("intensity_plot", columns,
+            self.run.figure_worker().submit("intensity_plot", columns,
                                           self.run.out / "plots" / "intensity.png")
 
 
@@ -308,18 +308,18 @@ class Progress(Output):
 
 
 class Plots(Output):
-    """plots/: the cloud views at ``plots.VIEW_TIMES``, each handed to the figure worker as
+    """plots/: the cloud views at ``plots.run.VIEW_TIMES``, each handed to the figure worker as
     soon as its snapshot is taken, and the extents against time at the end.
 
     A view shows the snapshot nearest its time (the first of two equally near) among
-    those of snapshots.h5, within their time span, as ``plots.plot_run`` picks it."""
+    those of snapshots.h5, within their time span, as ``plots.run.plot_run`` picks it."""
 
     @classmethod
     def make(cls, run):
         return cls(run) if run.out is not None and run.plots else None
 
     def __init__(self, run: Run):
-        from taichi_chaff.driver.plots import VIEW_TIMES
+        from taichi_chaff.plots.run import VIEW_TIMES
 
         self.run, self.views = run, run.scenario.output.snapshots
         self.steps = run.schedule.outputs | set(run.frames) if self.views else frozenset()
@@ -328,10 +328,10 @@ class Plots(Output):
         self.nearest: dict[float, tuple[float, float, CloudState]] = {}  # (|t - view|, t, state)
         self.due = list(VIEW_TIMES)
         self.first = self.last = None
-        self.worker = run.plot_worker()
+        self.worker = run.figure_worker()
 
     def _draw(self, view: float) -> None:
-        from taichi_chaff.driver.plots import view_path
+        from taichi_chaff.plots.run import view_path
 
         _, t, st = self.nearest.pop(view)
         self.worker.submit("cloud_views", st.pos, st.grounded, t, self.ground,

@@ -88,13 +88,13 @@ class RunResult:
 
     def plot_extents(self):
         """A matplotlib figure of the extents against time."""
-        from taichi_chaff.driver.plots import extents_figure
+        from taichi_chaff.plots.run import extents_figure
 
         return extents_figure(self.extents)
 
     def plot_cloud(self, t: float):
         """A matplotlib figure of the cloud (side, top, front views) at the snapshot nearest ``t``."""
-        from taichi_chaff.driver.plots import cloud_figure
+        from taichi_chaff.plots.run import cloud_figure
 
         ts, st = self.snapshot(t)
         ground = self.scenario.ground
@@ -102,7 +102,7 @@ class RunResult:
 
     def plot_intensity(self):
         """A matplotlib figure of each camera's radiant intensity and foils detected."""
-        from taichi_chaff.driver.plots import intensity_figure
+        from taichi_chaff.plots.run import intensity_figure
 
         if not self.intensity:
             raise ConfigError("no intensity in this result: the run had no cameras or no run directory")

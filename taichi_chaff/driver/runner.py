@@ -125,9 +125,9 @@ def _close_all(outputs: list[Output], interrupted: bool, r: Run) -> None:
             o.close(interrupted)
         except Exception as exc:  # noqa: BLE001 - re-raised below, after the others closed
             failure = failure or exc
-    if r.jobs is not None:
+    if r.figures is not None:
         try:
-            r.jobs.close()
+            r.figures.close()
         except Exception as exc:  # noqa: BLE001 - re-raised below
             failure = failure or exc
     if failure is not None:

@@ -24,6 +24,7 @@ from scipy.stats import qmc
 from taichi_chaff.ensembles.sweep import member_seed
 from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.outdir import open_first
+from taichi_chaff.plots.fit import plot_fit
 from taichi_chaff.progress import Display
 from taichi_chaff.scenario.load import check_input_size, load_scenario
 from taichi_chaff.scenario.schema import Scenario
@@ -227,11 +228,6 @@ def calibrate(scenario, measured: str | Path, fit: list[str], seeds: int = 3, st
 def write_outputs(fit: Fit, scenario, measured: str | Path, out: Path,
                   overrides: list[str] | None = None) -> None:
     """fitted scenario YAML, fit.csv, report.md and a plot of the fit."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out.mkdir(parents=True, exist_ok=True)
     m = read_measured(measured)
     fitted = load_scenario(scenario, list(overrides or []) +
@@ -257,13 +253,4 @@ def write_outputs(fit: Fit, scenario, measured: str | Path, out: Path,
     (out / "fit.json").write_text(json.dumps({
         "names": fit.names, "value": fit.value.tolist(), "std": fit.std.tolist(),
         "rms_fit": fit.rms_fit, "rms_holdout": fit.rms_holdout}, indent=1))
-    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
-    for c, color in zip(cols, ("tab:blue", "tab:green", "tab:orange")):
-        ax.plot(m.t, m.extents[c], "o", color=color, label=f"{c} measured")
-        ax.plot(m.t, fit.simulated[c], "-", color=color, label=f"{c} fitted")
-    ax.set_xlabel("t / s")
-    ax.set_ylabel("extent / m")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.savefig(out / "fit.png", dpi=110)
-    plt.close(fig)
+    plot_fit(m.t, m.extents, fit.simulated, out / "fit.png")

@@ -43,6 +43,7 @@ from taichi_chaff.ensembles.sweep import (
 )
 from taichi_chaff.errors import ConfigError, RunWarning
 from taichi_chaff.outdir import check_output_dir
+from taichi_chaff.plots.bands import plot_bands
 from taichi_chaff.scenario.load import load_scenario
 from taichi_chaff.scenario.schema import Scenario
 
@@ -303,6 +304,11 @@ def _imaged(pred: Prediction) -> list[str]:
     return [c for c in pred.values if c.startswith("img_")]
 
 
+def _plotted(pred: Prediction) -> list[list[str]]:
+    """The rows of the plot: the shown columns; with images, the image-based envelopes."""
+    return [_shown(pred)] + [[c for c in _imaged(pred) if c.endswith("_len")]] * bool(_imaged(pred))
+
+
 def write_outputs(pred: Prediction, base: Scenario, out: Path, members: int,
                   workers: int | None, scheduler: str | None) -> None:
     """bands.csv, sensitivity.csv, bands.png and report.md (and comparison.csv)."""
@@ -322,47 +328,11 @@ def write_outputs(pred: Prediction, base: Scenario, out: Path, members: int,
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-    plot_bands(pred, out / "bands.png", base.name)
+    plot_bands(pred, _plotted(pred), out / "bands.png", base.name)
     cluster = (f"a LocalCluster of {workers} single-threaded workers" if workers else
                f"a LocalCluster of one single-threaded worker per core ({os.cpu_count()})")
     where = scheduler or ("one process, serially" if workers == 0 else cluster)
     (out / "report.md").write_text(report(pred, base, members, where), encoding="utf-8")
-
-
-def plot_bands(pred: Prediction, path: Path, title: str) -> None:
-    """Each shown column against time: 5-95 % and 25-75 % bands, the median, measured
-    points; with images, a second row of the image-based envelopes, with the median of
-    the detected foils' envelope from their positions dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [_shown(pred)] + [[c for c in _imaged(pred) if c.endswith("_len")]] * bool(_imaged(pred))
-    ncol = max(len(r) for r in rows)
-    fig, axes = plt.subplots(len(rows), ncol, figsize=(3.6 * ncol, 3.4 * len(rows)), squeeze=False)
-    for ax_row, cols in zip(axes, rows):
-        for ax in ax_row[len(cols):]:
-            ax.set_visible(False)
-        for ax, c in zip(ax_row, cols):
-            b = pred.bands[c]
-            ax.fill_between(pred.t, b[0], b[4], color="C0", alpha=0.2, lw=0, label="5-95 %")
-            ax.fill_between(pred.t, b[1], b[3], color="C0", alpha=0.4, lw=0, label="25-75 %")
-            ax.plot(pred.t, b[2], color="C0", label="median")
-            if c.startswith("img_"):
-                ax.plot(pred.t, pred.median("pos_" + c[4:]), "k--", lw=1, label="positions, median")
-            if pred.comparison is not None:
-                pts = [(r["t"], r["measured"]) for r in pred.comparison.rows if r["extent"] == c]
-                if pts:
-                    ax.plot(*zip(*pts), "k.", label="measured")
-            ax.set_xlabel("t (s)")
-            ax.set_ylabel("W/sr" if c.startswith("intensity_") else "m")
-            ax.set_title(c)
-        ax_row[0].legend(fontsize=8)
-    fig.suptitle(f"{title}: prediction band, {len(pred.seeds)} members")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _band_cell(pred: Prediction, c: str, k: int) -> str:

@@ -24,6 +24,7 @@ from taichi_chaff.footage.positions import position_extents, weighted_span
 from taichi_chaff.footage.readers import CameraSpec, load_camera, read_footage, valid_region
 from taichi_chaff.footage.segment import Cut, Segmenter
 from taichi_chaff.outdir import check_output_dir, open_first
+from taichi_chaff.plots.compare import plot_extents
 
 if TYPE_CHECKING:
     from taichi_chaff.render.renderer import Renderer
@@ -238,34 +239,6 @@ def montage(tiles: list[np.ndarray], with_sim: bool, columns: int = 4) -> np.nda
     return np.vstack([head[:_label(head, lines, 1.0) + 1], grid])
 
 
-def _plot_extents(rows: list[dict], path: Path, with_sim: bool) -> None:
-    """Envelope and 1-99 % span against time: footage solid, the run's rendering dashed,
-    the run's foils from their positions dotted."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = [r["t"] for r in rows]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for ax, measure_, title in zip(axes, ("len", "p98"), ("envelope (max - min)", "1-99 % span")):
-        for name, colour in (("x", "C0"), ("y", "C1")):
-            key = f"{name}_{measure_}"
-            ax.plot(t, [r[key] for r in rows], color=colour, label=f"{name.upper()} footage")
-            if with_sim:
-                ax.plot(t, [r[f"sim_{key}"] for r in rows], color=colour, ls="--", marker=".",
-                        label=f"{name.upper()} run, rendered")
-                ax.plot(t, [r[f"pos_{key}"] for r in rows], color=colour, ls=":",
-                        label=f"{name.upper()} run, positions")
-        ax.set(xlabel="time since launch (s)", title=title)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("extent (m)")
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def _fmt(v: float) -> str:
     return "n/a" if v is None or not np.isfinite(v) else f"{v:.3g}"
 
@@ -381,7 +354,7 @@ def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare"
         w = csv.writer(fh)
         w.writerow(names)
         w.writerows([[r["frame"] if k == "frame" else f"{r[k]:.6g}" for k in names] for r in rows])
-    _plot_extents(rows, out / "extents.png", run is not None)
+    plot_extents(rows, out / "extents.png", run is not None)
     cv2.imwrite(str(out / "montage.png"), montage(tiles, run is not None))
     (out / "report.md").write_text(_report(rows, spec, seg, launch, auto, footage, run_dir),
                                    encoding="utf-8")

@@ -16,7 +16,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
@@ -26,6 +25,7 @@ from taichi_chaff.physics.launcher import CloudState, carrier_speed
 from taichi_chaff.physics.packets import PacketModel, layout
 from taichi_chaff.physics.solver import G0, Simulation
 from taichi_chaff.physics.wake import WakeModel
+from taichi_chaff.plots.parts import plot_parts
 from taichi_chaff.scenario.load import load_scenario
 
 LIN_C = 0.91  # Lin, Letchford & Holmes 2006, their fit
@@ -185,36 +185,6 @@ def summary(rel: dict, brick: dict, wake: dict, shed: list[dict]) -> list[str]:
     return lines
 
 
-def plot(rel: dict, wake: dict, shed: list[dict], out: Path) -> None:
-    fig = Figure(figsize=(13, 4))
-    ax = fig.add_subplot(131)
-    for name, r in rel.items():
-        c = r["curve"]
-        line = ax.semilogx(c["k_x_star"], c["u_over_U"], label=f"{name} (K {r['K']:.2g}), median")[0]
-        kx = np.geomspace(1e-3, 30, 200)
-        ax.semilogx(kx, 1 - np.exp(-np.sqrt(2 * LIN_C * kx)), ":", color=line.get_color())
-    ax.set(xlabel="K x*", ylabel="u / U", title="foil relaxation (dotted: Lin et al. 2006)")
-    ax.legend(fontsize=8)
-    ax = fig.add_subplot(132)
-    s = np.array(wake["s_m"])
-    ax.loglog(s, wake["u_s_over_U"], label="u_s / U")
-    ax.loglog(s, np.array(wake["half_width_m"]), label="r_h (m)")
-    ax.loglog(s, wake["u_s_over_U"][-1] * (s / s[-1]) ** (-2 / 3), ":", label="s^-2/3")
-    ax.loglog(s, wake["half_width_m"][-1] * (s / s[-1]) ** (1 / 3), ":", label="s^1/3")
-    ax.set(xlabel="s behind the carrier (m)", title=f"wake, C_D A {wake['drag_area_m2']} m^2")
-    ax.legend(fontsize=8)
-    ax = fig.add_subplot(133)
-    for sh in shed:
-        t = np.array(sh["t_s"]) * 1e3
-        case = f"wind {sh['wind_m_s'][0]:.0f}, start {sh['vel0_m_s'][1]:.0f} m/s"
-        line = ax.plot(t, sh["count"], label=case)[0]
-        ax.plot(t, sh["count_ode"], ":", color=line.get_color())
-    ax.set(xlabel="t (ms)", ylabel="foils in the packet", title="shedding (dotted: the packet's ODE)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-
-
 def run_parts(out: Path, arch: str = "cpu", threads: int | None = None, quiet: bool = False) -> list[str]:
     """Every part's comparison: prints the summary, writes ``parts.json``, ``summary.md``
     and ``parts.png`` into ``out``."""
@@ -226,7 +196,7 @@ def run_parts(out: Path, arch: str = "cpu", threads: int | None = None, quiet: b
             shedding((0.0, 0.0, 0.0), (0.0, -30.0, 0.0), arch=arch, threads=threads)]
     lines = summary(rel, brick, wake, shed)
     out.mkdir(parents=True, exist_ok=True)
-    plot(rel, wake, shed, out / "parts.png")
+    plot_parts(rel, wake, shed, LIN_C, out / "parts.png")
     data = {"relaxation": rel, "brick": brick, "wake": wake, "shedding": shed}
     (out / "parts.json").write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
     (out / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -1,11 +1,11 @@
-"""Figures drawn beside the run: a worker process that draws ``driver.plots`` figures while
+"""Figures drawn beside the run: a worker process that draws ``plots.run`` figures while
 the simulation steps (docs/performance.md, "Outputs off the critical path").
 
-``PlotWorker.submit(name, *args)`` hands one call of ``taichi_chaff.driver.plots.<name>``
-to a worker process (``python -m taichi_chaff.driver.jobs``, in its own session, so that
-Ctrl-C reaches only the run, which then closes it). The worker draws the calls in order,
-one figure each, with matplotlib's Agg backend; ``close`` waits for all of them and
-raises if one failed, so that a failed figure is a failure of the run.
+``FigureWorker.submit(name, *args)`` hands one call of ``taichi_chaff.plots.run.<name>``
+to a worker process (``python -m taichi_chaff.driver.figure_worker``, in its own session,
+so that Ctrl-C reaches only the run, which then closes it). The worker draws the calls in
+order, one figure each; ``close`` waits for all of them and raises if one failed, so that
+a failed figure is a failure of the run.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import traceback
 from taichi_chaff.pipes import PipedWorker
 
 
-class PlotWorker:
+class FigureWorker:
     def __init__(self):
-        self._worker = PipedWorker("taichi_chaff.driver.jobs", "plots")  # a few small calls
+        self._worker = PipedWorker("taichi_chaff.driver.figure_worker", "plots")  # a few small calls
 
     def submit(self, name: str, *args) -> None:
         self._worker.put(pickle.dumps((name, args), protocol=pickle.HIGHEST_PROTOCOL))
@@ -30,14 +30,14 @@ class PlotWorker:
 
 def serve(stream) -> None:
     """Worker: draw pickled (name, args) calls until end of input; the first failure ends it."""
-    from taichi_chaff.driver import plots
+    from taichi_chaff.plots import run
 
     while True:
         try:
             name, args = pickle.load(stream)
         except EOFError:
             return
-        getattr(plots, name)(*args)
+        getattr(run, name)(*args)
 
 
 if __name__ == "__main__":

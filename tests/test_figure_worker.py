@@ -1,17 +1,17 @@
-"""The figure worker beside a run (driver/jobs.py): figures drawn there, failures raised."""
+"""The figure worker beside a run (driver/figure_worker.py): figures drawn there, failures raised."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from taichi_chaff.driver.jobs import PlotWorker
+from taichi_chaff.driver.figure_worker import FigureWorker
 
 
 def test_the_worker_draws_the_figures_in_order(tmp_path):
     rng = np.random.default_rng(0)
     pos, grounded = rng.uniform(0.0, 5.0, (20, 3)), np.zeros(20, np.int8)
-    w = PlotWorker()
+    w = FigureWorker()
     for k in range(2):
         w.submit("cloud_views", pos, grounded, 0.5 * k, None, tmp_path / f"c{k}.png")
     w.close()
@@ -19,7 +19,7 @@ def test_the_worker_draws_the_figures_in_order(tmp_path):
 
 
 def test_a_failing_figure_fails_at_close():
-    w = PlotWorker()
+    w = FigureWorker()
     w.submit("no_such_figure")
     with pytest.raises(RuntimeError, match="no_such_figure"):
         w.close()

@@ -1,8 +1,6 @@
-"""Figures of a run directory: cloud views (cf. Figs. 20-23) and extents against time.
-
-matplotlib (Agg) is imported by the first figure drawn, so that a run, which draws its
-figures in a worker process (``driver.jobs``), does not import it.
-"""
+"""Figures of a run: cloud views (cf. Figs. 20-23), extents and radiant intensity against
+time. A run draws them in its figure worker (``driver.figure_worker``), ``RunResult``'s
+``plot_*`` methods in the caller's process."""
 
 from __future__ import annotations
 
@@ -11,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from taichi_chaff.plots.backend import pyplot
 from taichi_chaff.scenario.load import load_scenario
 
 if TYPE_CHECKING:
@@ -21,15 +20,6 @@ VIEW_TIMES = (0.05, 0.5, 1.0, 2.0)  # the paper's Figs. 20-23
 VIEWS = (("side view (x-y)", 0, 1), ("top view (x-z)", 0, 2), ("front view (z-y)", 2, 1))
 AXES = "xyz"
 FIG_WIDTH = 14.0  # inches
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def view_path(plots_dir: Path, t: float) -> Path:
@@ -54,7 +44,7 @@ def view_limits(pos: np.ndarray, i: int, j: int, ground: float | None):
 
 def cloud_figure(pos: np.ndarray, grounded: np.ndarray, t: float, ground: float | None) -> Figure:
     """Side, top and front views at equal scale, the grounded foils in their own colour."""
-    plt = _pyplot()
+    plt = pyplot()
     on_ground = grounded != 0
     limits = [view_limits(pos, i, j, ground) for _, i, j in VIEWS]
     widths = [np.ptp(xlim) / np.ptp(ylim) for xlim, ylim in limits]  # panels of equal height
@@ -83,13 +73,13 @@ def cloud_views(pos: np.ndarray, grounded: np.ndarray, t: float, ground: float |
 
 def _save(fig: Figure, path: Path) -> None:
     fig.savefig(path, dpi=110)
-    _pyplot().close(fig)
+    pyplot().close(fig)
 
 
 def extents_figure(ext) -> Figure:
     """The X, Y and Z extents (max - min and 1-99 %) against time; ``ext``: columns of
     extents.csv by name."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
     for name, color in (("x", "tab:blue"), ("y", "tab:green"), ("z", "tab:orange")):
         ax.plot(ext["t"], ext[f"{name}_len"], color=color, label=f"{name.upper()} (max-min)")
@@ -109,7 +99,7 @@ def intensity_figure(columns: dict[str, dict]) -> Figure:
     """Radiant intensity and foils detected against time, one line per camera
     (``columns[camera]``: the columns of intensity_<camera>.csv by name; docs/rendering.md,
     "Radiant intensity")."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True, constrained_layout=True)
     for name, cam in columns.items():
         top.plot(cam["t"], cam["intensity_w_sr"], label=name)
