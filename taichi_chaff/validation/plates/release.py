@@ -17,14 +17,7 @@ from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.physics.launcher import carrier_speed
 from taichi_chaff.physics.solver import Simulation
 from taichi_chaff.scenario.load import default_scenario_path, load_scenario
-from taichi_chaff.validation.plates.rig import (
-    Track,
-    base_scenario,
-    broadside_cn,
-    concat_tracks,
-    plate_states,
-    record,
-)
+from taichi_chaff.validation.plates import rig
 
 EDGE_ON_DEG = 10.0  # edge-on flight is alpha below this
 SPEED_FRACTION = 0.10  # the flight ends when the airspeed falls to this share
@@ -68,12 +61,12 @@ def _spells(on: np.ndarray, dt: np.ndarray) -> tuple[float, float]:
 
 
 def release(model: str, aero: dict, pitch_deg=RELEASE_PITCH_DEG, duration: float = 5.0,
-            arch: str = "cpu", threads: int | None = None) -> tuple[Release, Track]:
+            arch: str = "cpu", threads: int | None = None) -> tuple[Release, rig.Track]:
     """One foil per initial pitch, launched as in the shipped sled scenario (its foil, the
     carrier at Ma 0.7 and 25 m/s up the tube), isolated, without the ground; run until
     every foil's airspeed is below 10 % of the start, or ``duration``."""
     sled = load_scenario(default_scenario_path())
-    sc = base_scenario(aero, chaff={"count": len(pitch_deg)},
+    sc = rig.base_scenario(aero, chaff={"count": len(pitch_deg)},
                extra={"time": {"dt_s": RELEASE_DT, "duration_s": duration,
                                "output_interval_s": duration},
                       "launcher": {"speed_dispersion_m_s": 0.0}})
@@ -82,13 +75,13 @@ def release(model: str, aero: dict, pitch_deg=RELEASE_PITCH_DEG, duration: float
     s0 = float(np.linalg.norm(v0))
     times = release_times(duration)
     parts = []
-    with Simulation(sc, arch=arch, threads=threads, state=plate_states(pitch_deg, vel=v0)) as sim:
+    with Simulation(sc, arch=arch, threads=threads, state=rig.plate_states(pitch_deg, vel=v0)) as sim:
         for chunk in np.array_split(times, max(1, int(np.ceil(duration / 0.1)))):
             if len(chunk):
-                parts.append(record(sim, chunk))
+                parts.append(rig.record(sim, chunk))
                 if np.all(np.linalg.norm(parts[-1].vel[-1], axis=1) <= SPEED_FRACTION * s0):
                     break
-    tr = concat_tracks(parts)
+    tr = rig.concat_tracks(parts)
     speed = np.linalg.norm(tr.vel, axis=2)  # still air
     nd = tr.triads()[..., 1]
     alpha = np.degrees(np.arcsin(np.minimum(1.0, np.abs(np.einsum("kni,kni->kn", nd, tr.vel))
@@ -107,7 +100,7 @@ def release(model: str, aero: dict, pitch_deg=RELEASE_PITCH_DEG, duration: float
     rho = isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k).density_kg_m3
     mach0 = s0 / isa(sc.atmosphere.altitude_m, sc.atmosphere.temperature_offset_k).sound_speed_m_s
     length = 2.0 * sc.chaff.mass_kg / (rho * sc.chaff.side_a_m * sc.chaff.side_b_m)
-    cn = broadside_cn(sc, mach0)
+    cn = rig.broadside_cn(sc, mach0)
     cx0 = float(scenario_table(sc.aero).lookup(mach0, 0.0, 0.0)[0])
     out = Release(model=model, pitch_deg=list(map(float, pitch_deg)),
                   alpha0_deg=[float(a) for a in alpha[0]], distance_m=dist, time_s=tend,
