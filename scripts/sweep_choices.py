@@ -37,7 +37,7 @@ import numpy as np
 
 from taichi_chaff.driver.runner import run
 from taichi_chaff.scenario.load import default_scenario_path
-from taichi_chaff.validation.report import read
+from taichi_chaff.validation.paper import read
 
 SCENARIOS = {"sled": "sled_0p7ma.yaml", "aircraft": "aircraft_0p8ma.yaml"}
 TIMES = (0.05, 0.2, 0.5, 0.8, 1.0, 1.5, 2.0)
