@@ -6,9 +6,13 @@ Each listed case runs ``python -m taichi_chaff.cli`` in its own empty directory
 call ``cli.main`` in this process, where only the interpreter start differs.
 """
 
+import argparse
 import csv
+import importlib
+import inspect
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -317,3 +321,56 @@ def test_bench_run_times_the_duration_asked():
     times, walls = np.array(row["timeline"]).T  # at each output time, 0.05 s apart
     np.testing.assert_allclose(times, [0.05, 0.1])
     assert walls[0] >= row["dense"]["wall_s"] and walls[1] >= walls[0] + row["sparse"]["wall_s"]
+
+
+# ------------------------------------------------------------------ defaults of the libraries
+
+# The options whose default is a library function's: (command, option) -> (function, argument).
+LIBRARY_DEFAULTS = {
+    ("validate", "--count"): ("ops.validate.validate", "count"),
+    ("validate", "--seeds"): ("ops.validate.validate", "seeds"),
+    ("bench", "--steps"): ("ops.bench.bench", "steps"),
+    ("bench", "--numpy-max"): ("ops.bench.bench", "numpy_max"),
+    ("sweep", "--seeds"): ("ops.sweep.sweep", "seeds"),
+    ("sweep", "--connect-timeout"): ("ops.sweep.sweep", "connect_timeout"),
+    ("predict", "--members"): ("ops.predict.predict", "members"),
+    ("predict", "--connect-timeout"): ("ops.predict.predict", "connect_timeout"),
+    ("calibrate", "--seeds"): ("ops.calibrate.calibrate", "seeds"),
+    ("calibrate", "--starts"): ("ops.calibrate.calibrate", "starts"),
+}
+
+
+def _library_default(function: str, argument: str):
+    module, name = f"taichi_chaff.{function}".rsplit(".", 1)
+    return inspect.signature(getattr(importlib.import_module(module), name)).parameters[argument].default
+
+
+def test_help_states_the_library_defaults():
+    """An option left to the library's default is None on the command line, and its help
+    states that default; every help that states a number as the default of a None option
+    is one of these."""
+    from taichi_chaff.cli_options import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    stated = {}
+    for command, parser in sub.choices.items():
+        for action in parser._actions:
+            number = re.search(r"\(default: ([-+.\de]+)\)$", action.help or "")
+            if action.option_strings and number:
+                assert action.default is None, (command, action.option_strings)
+                stated[command, action.option_strings[0]] = float(number.group(1))
+    assert stated.keys() == LIBRARY_DEFAULTS.keys()
+    for key, (function, argument) in LIBRARY_DEFAULTS.items():
+        assert stated[key] == _library_default(function, argument), key
+
+
+def test_options_reach_the_library_only_when_given(capsys, monkeypatch, tmp_path):
+    """`validate --count 2e2` passes count=200 (1e3 notation allowed); without the
+    option the library's default applies (no count argument)."""
+    calls = []
+    monkeypatch.setattr("taichi_chaff.ops.validate.validate", lambda out, **kw: calls.append(kw))
+    for extra in (["--count", "2e2"], ["--seeds", "3"]):
+        rc, _, err = run_cli(capsys, ["validate", "-o", str(tmp_path / "v.md"), *extra])
+        assert rc == 0, err
+    assert calls[0]["count"] == 200 and "seeds" not in calls[0]
+    assert calls[1]["seeds"] == 3 and "count" not in calls[1]

@@ -2,6 +2,7 @@
 (traceback, a request to report it, exit 1); the up-front memory and disk check
 counts the bytes of the real fields."""
 
+import importlib
 import json
 import os
 import subprocess
@@ -47,12 +48,25 @@ def test_user_error_is_one_line_exit_2(capsys, monkeypatch, error):
     (["bench", "--sizes", "many"], "--sizes"),
     (["bench", "--run", "--duration", "0.01"], "--duration 0.01: must be a multiple"),
     (["bench", "--run", "--duration", "0.12"], "of the output interval (0.05 s)"),
-    (["bench", "--run", "--duration", "nan"], "--duration nan"),
+    (["bench", "--run", "--duration", "nan"], "argument --duration: 'nan': must be a finite number > 0"),
     (["bench", "--grid", "--duration", "0.2"], "--duration applies to --run only"),
     (["validate", "--seeds", "0"], "--seeds"),
     (["validate", "--set", "aero.nope=1"], "aero.nope: unknown key"),
     (["validate", "--plates", "--set", "aero.preset=physical"], "--set"),
     (["sweep", "--seeds", "0"], "--seeds"),
+    (["sweep", "--workers", "-1"], "argument --workers: '-1': must be an integer >= 0"),
+    (["sweep", "--connect-timeout", "nan"], "argument --connect-timeout: 'nan': must be a finite number > 0"),
+    (["predict", "--members", "1"], "argument --members: '1': must be an integer >= 2"),
+    (["predict", "--connect-timeout", "0"], "argument --connect-timeout: '0'"),
+    (["calibrate", "--measured", "m.csv", "--fit", "aero.cx0=0:1", "--starts", "0"], "argument --starts"),
+    (["calibrate", "--measured", "m.csv", "--fit", "aero.cx0=0:1", "--seeds", "2.5"], "argument --seeds"),
+    (["calibrate", "--measured", "m.csv", "--fit", "aero.cx0=0:1", "--holdout-after", "-1"],
+     "argument --holdout-after: '-1': must be a finite number >= 0"),
+    (["validate", "--count", "1.5"], "argument --count: '1.5': must be an integer >= 1"),
+    (["validate", "--plates", "--parts"], "argument --parts: not allowed with argument --plates"),
+    (["validate", "--parts", "--count", "1000"], "--count, --seeds and --set apply to the paper's tables"),
+    (["bench", "--numpy-max", "-1"], "argument --numpy-max"),
+    (["render", "run", "--threads", "1e9x"], "argument --threads"),
 ])
 def test_bad_options_are_one_line_exit_2(capsys, args, must_name):
     assert_one_line(*run_cli(capsys, args), must_name)
@@ -118,6 +132,31 @@ def test_error_classes_keep_their_builtin_bases():
     """Callers that caught the built-in class still catch them."""
     assert issubclass(ConfigError, ValueError) and issubclass(AeroTableError, ValueError)
     assert issubclass(ArchError, RuntimeError)
+
+
+# ------------------------------------------------------------------ the libraries
+
+
+@pytest.mark.parametrize("function, args, kwargs, message", [
+    ("ops.sweep.sweep", [None, []], {"seeds": 0}, "seeds = 0: must be an integer >= 1"),
+    ("ops.sweep.sweep", [None, []], {"workers": -2}, "workers = -2: must be an integer >= 0"),
+    ("ops.predict.predict", [None], {"members": 1}, "members = 1: must be an integer >= 2"),
+    ("ops.predict.predict", [None], {"connect_timeout": float("nan")},
+     "connect_timeout = nan: must be a finite number > 0"),
+    ("ops.calibrate.calibrate", [None, "m.csv", ["aero.cx0=0:1"]], {"starts": 0},
+     "starts = 0: must be an integer >= 1"),
+    ("ops.validate.validate", [], {"count": 2.5}, "count = 2.5: must be an integer >= 1"),
+])
+def test_library_refuses_bad_counts_by_argument_name(tmp_path, function, args, kwargs, message):
+    """A library function called with a bad count raises a ``UserError`` naming its
+    argument and value (not a command-line flag), before anything is written."""
+    module, name = f"taichi_chaff.{function}".rsplit(".", 1)
+    call = getattr(importlib.import_module(module), name)
+    out = {"ops.calibrate.calibrate": {}}.get(function, {"out": tmp_path / "out"})
+    with pytest.raises(UserError) as exc:
+        call(*args, **kwargs, **out)
+    assert str(exc.value) == message
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_render_run_refusals_are_config_errors(tmp_path):

@@ -21,7 +21,7 @@ import yaml
 from scipy.optimize import least_squares
 from scipy.stats import qmc
 
-from taichi_chaff.errors import ConfigError, RunWarning
+from taichi_chaff.errors import ConfigError, RunWarning, check_counts
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.ops.sweep import member_seed
 from taichi_chaff.outdir import open_first
@@ -186,6 +186,7 @@ def calibrate(scenario, measured: str | Path, fit: list[str], seeds: int = 3, st
     evaluation; the residuals' seed-to-seed covariance for the uncertainties is taken
     from ``spread_seeds`` seeds at the optimum (the extents' seed noise is heavy-tailed,
     so a few seeds understate it). ``quiet``: no progress display."""
+    check_counts(1, seeds=seeds, starts=starts, spread_seeds=spread_seeds)
     base = load_scenario(scenario, overrides)
     m = read_measured(measured)
     if m.t[-1] > base.time.duration_s + 1e-9:
@@ -201,7 +202,7 @@ def calibrate(scenario, measured: str | Path, fit: list[str], seeds: int = 3, st
     if np.sum(m.t <= t_max) < 1:
         raise ConfigError("--holdout-after: no measured times left to fit")
     obj = Objective(base, names, m, seeds, t_max, arch)
-    x0s = qmc.scale(qmc.Sobol(len(names), seed=base.seed).random(max(1, starts)), lo, hi)
+    x0s = qmc.scale(qmc.Sobol(len(names), seed=base.seed).random(starts), lo, hi)
     best = None
     with Display("starts", len(x0s), quiet) as display:
         shown = _Shown(obj, display)

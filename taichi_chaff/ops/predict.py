@@ -31,12 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from taichi_chaff.driver.extents import COLUMNS
-from taichi_chaff.errors import ConfigError, RunWarning
+from taichi_chaff.errors import ConfigError, RunWarning, check_counts
 from taichi_chaff.ops.calibrate import Measured, read_measured
 from taichi_chaff.ops.sweep import (
     ALIGNED,
     Member,
     MembersFailed,
+    check_cluster,
     member_seed,
     merge,
     run_members,
@@ -243,12 +244,8 @@ def predict(scenario=None, members: int = 32, out: str | Path | None = None,
     ``pos_<camera>_*`` of the foils they detect; docs/prediction.md). ``measured_camera``:
     the ``measured`` extents are compared with that camera's image-based bands.
     """
-    if members < MIN_MEMBERS:
-        raise ConfigError(f"--members: must be >= {MIN_MEMBERS} (got {members})")
-    if workers is not None and workers < 0:
-        raise ConfigError("--workers: must be >= 0")
-    if connect_timeout <= 0:
-        raise ConfigError("--connect-timeout: must be > 0")
+    check_counts(MIN_MEMBERS, members=members)
+    check_cluster(workers, connect_timeout)
     meas = read_measured(measured) if measured is not None else None
     base = load_scenario(scenario, overrides)
     if images and not base.cameras:

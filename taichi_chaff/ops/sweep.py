@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_chaff.driver.extents import COLUMNS
-from taichi_chaff.errors import ConfigError, UserError
+from taichi_chaff.errors import ConfigError, UserError, check_counts, check_positive
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_dir, open_first
 from taichi_chaff.scenario.load import key_takes_integers, load_scenario, load_yaml
@@ -147,10 +147,8 @@ def sweep(scenario, vary: list[str], seeds: int = 1, out: str | Path = "sweep",
     that fails twice is named on stderr; the sweep then writes the others and raises
     ``MembersFailed``. ``quiet`` leaves out the progress bar and the resume line.
     """
-    if workers is not None and workers < 0:
-        raise ConfigError("--workers: must be >= 0")
-    if connect_timeout <= 0:
-        raise ConfigError("--connect-timeout: must be > 0")
+    check_counts(1, seeds=seeds)
+    check_cluster(workers, connect_timeout)
     base = load_scenario(scenario, overrides)
     members = plan(base, [parse_vary(v) for v in vary], seeds)
     out = check_output_dir(out, resume="manifest.json")  # a stopped sweep resumes in its own
@@ -161,6 +159,12 @@ def sweep(scenario, vary: list[str], seeds: int = 1, out: str | Path = "sweep",
     if failed:
         raise MembersFailed(out, failed, len(members))
     return out
+
+
+def check_cluster(workers: int | None, connect_timeout: float) -> None:
+    """A ``ConfigError`` unless ``workers`` is None or >= 0 and ``connect_timeout`` > 0."""
+    check_counts(0, workers=workers)
+    check_positive(connect_timeout=connect_timeout)
 
 
 def run_members(base: Scenario, members: list[Member], out: Path, manifest: dict,
