@@ -103,8 +103,8 @@ def run_variant(scenario: str, overrides: list[str], count: int, duration: float
         if t > duration + 1e-9:
             continue
         e = res.at(t)
-        rows.append({"t": t, **{k: e[k] for k in ("x_len", "y_len", "z_len", "x_p98", "y_p98",
-                                                   "z_p98", "grounded_frac")}})
+        rows.append({"t": t, **{k: e[k] for k in ("x_len", "y_len", "z_len", "x_span_1_99", "y_span_1_99",
+                                                   "z_span_1_99", "grounded_frac")}})
     return rows, res.wall_time_s
 
 
@@ -115,9 +115,10 @@ def pct(ours: float, ref: float | None) -> float | None:
 def sweep(scenarios, variants, count, duration, seeds, ground, threads, measure, out_dir):
     out_dir.mkdir(parents=True, exist_ok=True)
     fields = ["scenario", "variant", "overrides", "seed", "count", "ground", "t",
-              "x_len", "y_len", "z_len", "x_p98", "y_p98", "z_p98", "grounded_frac",
+              "x_len", "y_len", "z_len", "x_span_1_99", "y_span_1_99", "z_span_1_99", "grounded_frac",
               "x_paper", "y_paper", "z_paper", "x_len_diff_pct", "y_len_diff_pct",
-              "z_len_diff_pct", "x_p98_diff_pct", "y_p98_diff_pct", "z_p98_diff_pct", "wall_s"]
+              "z_len_diff_pct", "x_span_1_99_diff_pct", "y_span_1_99_diff_pct", "z_span_1_99_diff_pct",
+              "wall_s"]
     csv_path = out_dir / "sweep.csv"
     results = []
     with csv_path.open("w", newline="", encoding="utf-8") as fh:
@@ -140,7 +141,7 @@ def sweep(scenarios, variants, count, duration, seeds, ground, threads, measure,
                                "wall_s": round(wall, 2), **r}
                         for ax in AXES:
                             rec[f"{ax}_paper"] = ref.get(ax)
-                            for m in ("len", "p98"):
+                            for m in ("len", "span_1_99"):
                                 d = pct(r[f"{ax}_{m}"], ref.get(ax))
                                 rec[f"{ax}_{m}_diff_pct"] = None if d is None else round(d, 2)
                         w.writerow(rec)
@@ -205,7 +206,7 @@ def plot(csv_paths, png: Path, variant: str | None = None) -> None:
         ref = [(t, p[a]) for t, p in sorted(paper.items()) if a in p]
         if not ref:
             continue
-        for m, style in (("len", "-"), ("p98", ":")):
+        for m, style in (("len", "-"), ("span_1_99", ":")):
             vals = np.array([[float(r[f"{a}_{m}"]) for r in rows if float(r["t"]) == t] for t in ts])
             mean = vals.mean(axis=1)
             label = f"{a.upper()} ours, " + ("max-min" if m == "len" else "1-99 % span")
@@ -252,7 +253,7 @@ def comparison_table(rows: list[dict], variant: str | None = None) -> list[str]:
     seeds = sorted({int(r["seed"]) for r in rows})
     ts = sorted({float(r["t"]) for r in rows})
     ext = {"t": np.array(ts)}
-    for col in ("x_len", "y_len", "z_len", "x_p98", "y_p98", "z_p98", "grounded_frac"):
+    for col in ("x_len", "y_len", "z_len", "x_span_1_99", "y_span_1_99", "z_span_1_99", "grounded_frac"):
         ext[col] = np.array([[float(next(r[col] for r in rows if int(r["seed"]) == s
                                          and float(r["t"]) == t)) for t in ts] for s in seeds])
     name = "table4_sim.csv" if scen == "sled" else "sec51_extents.csv"
@@ -273,8 +274,8 @@ def main(argv=None):
     ap.add_argument("--seeds", default="1", help="comma-separated seeds")
     ap.add_argument("--ground", action="store_true",
                     help="keep the sled's ground plane (the paper's simulation had none)")
-    ap.add_argument("--measure", choices=["len", "p98"], default="len",
-                    help="extent printed in the table: max-min (len) or 1-99 %% span (p98)")
+    ap.add_argument("--measure", choices=["len", "span_1_99"], default="len",
+                    help="extent printed in the table: max-min (len) or 1-99 %% span (span_1_99)")
     ap.add_argument("--extra", action="append", default=[], metavar="KEY=VALUE",
                     help="override applied before every variant's own (repeatable), e.g. "
                          "interference.every_steps=10 to make an exploratory sweep cheaper")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pydoc
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -128,3 +129,20 @@ def test_render_stays_the_function_once_the_render_subpackage_is_imported():
     from taichi_chaff.render.radiometry import inband_radiance  # noqa: F401 - still importable
 
     assert callable(taichi_chaff.render) and taichi_chaff.render.__name__ == "render"
+
+
+def test_open_run_reads_the_former_span_names(default_run, tmp_path):
+    """A run directory whose extents.csv names the 1-99 % spans ``x_p98``... (their former
+    names) opens with them under ``x_span_1_99``..., values unchanged, and plots."""
+    from taichi_chaff.driver.plots import run_extents_plot
+
+    old = tmp_path / "old"
+    shutil.copytree(default_run[1], old)
+    header, body = (old / "extents.csv").read_text().split("\n", 1)
+    assert "x_span_1_99" in header
+    (old / "extents.csv").write_text(header.replace("_span_1_99", "_p98") + "\n" + body)
+    new, former = taichi_chaff.open_run(default_run[1]), taichi_chaff.open_run(old)
+    assert list(former.extents) == list(new.extents)
+    for name, values in new.extents.items():
+        assert np.array_equal(former.extents[name], values), name
+    assert run_extents_plot(old).stat().st_size > 0

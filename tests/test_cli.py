@@ -30,8 +30,8 @@ from taichi_chaff.scenario.load import load_scenario
 
 from helpers import ISOLATED, NO_CAMERAS, run_cli
 
-EXTENT_COLUMNS = ["t", "x_len", "y_len", "z_len", "x_p98", "y_p98", "z_p98", "cx", "cy", "cz",
-                  "grounded_frac"]
+EXTENT_COLUMNS = ["t", "x_len", "y_len", "z_len", "x_span_1_99", "y_span_1_99", "z_span_1_99",
+                  "cx", "cy", "cz", "grounded_frac"]
 FAST = [a for o in ISOLATED for a in ("--set", o)]  # no interference: quick to compile
 QUICK = FAST + [a for o in NO_CAMERAS for a in ("--set", o)]  # and no rendered frames
 OUTPUT_TIMES = [0.0, 0.05, 0.1]
@@ -106,7 +106,7 @@ def test_short_run_extents_csv(short_run):
         for j, ax in enumerate("xyz"):
             assert float(r[f"{ax}_len"]) == pytest.approx(span[j], rel=1e-12, abs=1e-12)
             assert float(r[f"c{ax}"]) == pytest.approx(pos[k][:, j].mean(), rel=1e-12, abs=1e-12)
-            assert 0.0 <= float(r[f"{ax}_p98"]) <= span[j] + 1e-12
+            assert 0.0 <= float(r[f"{ax}_span_1_99"]) <= span[j] + 1e-12
         assert float(r["grounded_frac"]) == pytest.approx(np.mean(grounded[k] != 0), abs=1e-12)
     assert float(rows[-1]["t"]) == pytest.approx(0.1, abs=1e-12)
     assert float(rows[-1]["y_len"]) > float(rows[0]["y_len"])  # the cloud spread

@@ -16,7 +16,7 @@ from footage_gen import write_ffv1
 from taichi_chaff.cli import main
 from taichi_chaff.driver.runner import run
 from taichi_chaff.footage import readers
-from taichi_chaff.footage.compare import find_launch, render_run
+from taichi_chaff.footage.compare import find_launch, render_as_footage
 from taichi_chaff.footage.positions import run_extents, weighted_span
 from taichi_chaff.footage.readers import load_camera, read_footage, valid_region
 from taichi_chaff.footage.segment import Segment, Segmenter
@@ -125,7 +125,7 @@ def test_run_compared_with_its_own_rendering(tmp_path):
                                        frame_rate_hz=100.0, launch_frame=4, launch_px=[40, 170],
                                        gain_counts_per_w_m2_sr=1.0, offset_counts=1000.0,
                                        segment=dict(carrier="none"))))  # gain 1: no saturation
-    rendered = render_run(tmp_path / "run", load_camera(cam), (200, 160), 4, 15)
+    rendered = render_as_footage(tmp_path / "run", load_camera(cam), (200, 160), 4, 15)
     stack = np.concatenate([rendered.background, np.stack([rendered.frames[j] for j in range(4, 15)])])
     noisy = stack + np.random.default_rng(1).normal(0.0, 1.0, stack.shape)  # extra noise
     np.save(tmp_path / "footage.npy", noisy.astype(np.float32))
@@ -208,7 +208,8 @@ def test_sparse_cloud_of_point_like_foils(tmp_path):
     for row in rows[6:]:  # the carrier and its plume clear of the cloud
         uv, flux = foils[int(row["frame"])]
         for name, s in (("x", uv[:, 0] * SPX), ("y", -uv[:, 1] * SPX)):
-            errors += [row[f"{name}_len"] / np.ptp(s) - 1, row[f"{name}_p98"] / weighted_span(s, flux) - 1]
+            errors += [row[f"{name}_len"] / np.ptp(s) - 1,
+                       row[f"{name}_span_1_99"] / weighted_span(s, flux) - 1]
     errors = np.abs(np.reshape(errors, (-1, 4)))
     assert np.all(np.median(errors, axis=0) < 0.05), np.median(errors, axis=0)
     assert rows[-1]["x_len"] > 70 and rows[-1]["detections"] > 300
@@ -261,7 +262,7 @@ ROUND_TRIP_FROM_S = 0.1
 
 
 def round_trip(run_dir, root) -> dict[str, np.ndarray]:
-    """Per shipped imager: relative errors (x_len, y_len, x_p98, y_p98) of compare at its
+    """Per shipped imager: relative errors (x_len, y_len, x_span_1_99, y_span_1_99) of compare at its
     defaults, the launch found in the frames (``launch_frame: auto``), against the
     detectable foils' positions, per frame from ROUND_TRIP_FROM_S."""
     out = {}
@@ -279,7 +280,8 @@ def round_trip(run_dir, root) -> dict[str, np.ndarray]:
         rows = [r for r in rows if (r["frame"] - launch) / cam.frame_rate_hz >= ROUND_TRIP_FROM_S]
         times = [(r["frame"] - launch) / cam.frame_rate_hz for r in rows]
         truth = run_extents(run_dir, index, load_camera(camera), times, [r["level"] for r in rows])
-        out[cam.name] = np.array([[r[c] / p[c] - 1 for c in ("x_len", "y_len", "x_p98", "y_p98")]
+        measures = ("x_len", "y_len", "x_span_1_99", "y_span_1_99")
+        out[cam.name] = np.array([[r[c] / p[c] - 1 for c in measures]
                                   for r, p in zip(rows, truth)])
     return out
 
@@ -305,7 +307,7 @@ def test_round_trip_through_the_sled_imagers(tmp_path):
     rows = [r for r in read_csv(tmp_path / "against" / "compare.csv") if r["t"] >= ROUND_TRIP_FROM_S]
     assert np.median([r["iou"] for r in rows]) > 0.9 and min(r["ncc_density"] for r in rows) > 0.95
     assert min(r["ncc"] for r in rows) > 0.95
-    for k in ("x_len", "y_len", "x_p98", "y_p98"):
+    for k in ("x_len", "y_len", "x_span_1_99", "y_span_1_99"):
         assert np.median([abs(r[f"sim_{k}"] / r[k] - 1) for r in rows]) < 0.02, k
         assert np.median([abs(r[f"sim_{k}"] / r[f"pos_{k}"] - 1) for r in rows]) < 0.05, k
     assert "ncc_density" in (tmp_path / "against" / "compare.csv").read_text().splitlines()[0]

@@ -368,7 +368,7 @@ def test_shipped_extents_match_a_fine_reference(source):
     got = run(source, overrides=common, plots=False)
     ref = run(source, overrides=[*common, "time.rtol=1e-6", "time.dt_max_s=6.25e-6"], plots=False)
     worst = np.max([np.abs(got.extents[c][1:] / ref.extents[c][1:] - 1.0)
-                    for c in ("x_p98", "y_p98", "z_p98")], axis=0)
+                    for c in ("x_span_1_99", "y_span_1_99", "z_span_1_99")], axis=0)
     assert worst.max() < 0.03 and worst.mean() < 0.01, (worst.max(), worst.mean())
 
 

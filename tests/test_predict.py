@@ -121,7 +121,7 @@ def test_image_bands_measure_the_cloud_as_footage_would(imaged):
     bands = imaged.bands[f"img_{CAMERAS[0]}_x_len"]
     assert np.all(np.diff(bands, axis=0) >= 0) and np.any(bands[-1] > bands[0])  # the members differ
     text = (imaged.out / "report.md").read_text()
-    assert "## Image-based extents" in text and f"img_{CAMERAS[1]}_y_p98" in text
+    assert "## Image-based extents" in text and f"img_{CAMERAS[1]}_y_span_1_99" in text
 
 
 def test_an_imaged_member_repeats_bit_for_bit_and_resumes_only_with_images(imaged, tmp_path):

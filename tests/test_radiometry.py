@@ -80,7 +80,7 @@ def test_burn_draws_are_seeded_per_chaff_and_clipped():
 
 
 def test_atmosphere_transmittance_path_and_background():
-    atm = rad.Atmosphere(extinction_per_km=0.5, air_radiance=1.0, sky=0.3, ground=2.0,
+    atm = rad.SceneRadiometry(extinction_per_km=0.5, air_radiance=1.0, sky=0.3, ground=2.0,
                          eye_height_m=1.5)
     assert rad.transmittance(0.0, 0.5) == 1.0
     assert rad.transmittance(2000.0, 0.5) == pytest.approx(np.exp(-1.0))
@@ -92,7 +92,7 @@ def test_atmosphere_transmittance_path_and_background():
     want = rad.apparent_radiance(2.0, r_ground, atm)
     assert rad.background_along(down, atm)[0] == pytest.approx(want)
     assert rad.background_along(np.array([[0.0, 0.1, 1.0]]), atm)[0] == 0.3
-    no_ground = rad.Atmosphere(0.5, 1.0, 0.3, 2.0, eye_height_m=-np.inf)
+    no_ground = rad.SceneRadiometry(0.5, 1.0, 0.3, 2.0, eye_height_m=-np.inf)
     assert rad.background_along(down, no_ground)[0] == 0.3
 
 

@@ -16,7 +16,16 @@ import xarray as xr
 
 from taichi_chaff import cli
 from taichi_chaff.errors import ConfigError, UserError
-from taichi_chaff.ops.sweep import MembersFailed, member_seed, parse_vary, plan, run_member, sweep
+from taichi_chaff.ops.sweep import (
+    Member,
+    MembersFailed,
+    member_seed,
+    merge,
+    parse_vary,
+    plan,
+    run_member,
+    sweep,
+)
 from taichi_chaff.scenario.load import load_scenario
 
 # Over the sled scenario: a steel-like foil, the physical arm and no imagers.
@@ -141,7 +150,7 @@ def test_unreachable_scheduler_is_one_line_within_seconds(tmp_path, capsys):
     assert rc == 2 and len(err) == 1, err
     assert err[0].startswith("taichi-chaff: error: --scheduler tcp://127.0.0.1:1: ") and "5 s" in err[0]
     assert not (tmp_path / "s").exists()
-    with pytest.raises(UserError, match="--connect-timeout"):
+    with pytest.raises(UserError, match="^connect_timeout = 0: must be a finite number > 0$"):
         sweep(TINY, VARY, out=tmp_path / "s", connect_timeout=0)
 
 
@@ -219,3 +228,16 @@ def test_a_range_of_an_integer_key_varies_it(capsys, tmp_path):
     rc, err = cli_sweep(capsys, tmp_path / "t", "--vary", "chaff.count=10:20:4", "--workers", "0")
     assert rc == 2 and len(err) == 1 and "13.3333 is not an integer" in err[0], err
     assert not (tmp_path / "t").exists()
+
+
+def test_merge_reads_member_tables_with_the_former_span_names(tmp_path):
+    """A stopped sweep's member table that names the 1-99 % span ``x_p98`` (its former
+    name) merges with the others under ``x_span_1_99``."""
+    members = [Member(0, ("chaff.count=20",), 5), Member(1, ("chaff.count=30",), 6)]
+    (tmp_path / "members").mkdir()
+    (tmp_path / "members" / "00000.csv").write_text("t,x_p98\n0.0,1.5\n0.05,2.5\n")
+    (tmp_path / "members" / "00001.csv").write_text("t,x_span_1_99\n0.0,3.5\n0.05,4.5\n")
+    ds = xr.load_dataset(merge(tmp_path, members), engine="h5netcdf")
+    assert list(ds.data_vars) == ["x_span_1_99"]
+    assert ds["x_span_1_99"].values.tolist() == [[1.5, 2.5], [3.5, 4.5]]
+    assert ds["chaff.count"].values.tolist() == [20, 30]

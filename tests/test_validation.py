@@ -4,7 +4,7 @@ These are long runs (1000 chaffs, 2 s, interference on: minutes each on a 2-core
 so every test here is marked slow and is deselected by default; run them with
 ``pytest -m slow tests/test_validation.py``.
 
-The paper's "diffusion length" is read as the 1-99 % percentile span (``*_p98``);
+The paper's "diffusion length" is read as the 1-99 % percentile span (``*_span_1_99``);
 the full (max - min) extent is checked with its own, wider tolerances. The sled
 is compared without its ground plane, as the paper's simulation ran. The tolerances
 are the agreement achieved with the scenarios' seed (1), plus a margin for the
@@ -65,7 +65,7 @@ def test_sled_matches_table4_simulation(shipped, axis):
     res = shipped("sled_0p7ma.yaml", "ground.enabled=false")
     for r in read("table4_sim.csv"):
         e, ref = res.at(float(r["t_s"])), float(r[f"{axis}_len_m"])
-        assert abs(_rel(e[f"{axis}_p98"], ref)) < SLED_TOL, (axis, float(r["t_s"]), e, ref)
+        assert abs(_rel(e[f"{axis}_span_1_99"], ref)) < SLED_TOL, (axis, float(r["t_s"]), e, ref)
         assert abs(_rel(e[f"{axis}_len"], ref)) < SLED_TOL_FULL[axis], (axis, float(r["t_s"]), e, ref)
 
 
@@ -75,7 +75,7 @@ def test_aircraft_matches_sec51(shipped, axis):
     for r in read("sec51_extents.csv"):
         t, ref = float(r["t_s"]), float(r[f"{axis}_len_m"])
         e = res.at(t)
-        assert abs(_rel(e[f"{axis}_p98"], ref)) < AIRCRAFT_TOL, (axis, t, e, ref)
+        assert abs(_rel(e[f"{axis}_span_1_99"], ref)) < AIRCRAFT_TOL, (axis, t, e, ref)
         if t < 0.1:
             assert 1.0 < e[f"{axis}_len"] / ref < AIRCRAFT_EARLY_FULL_MAX, (axis, t, e, ref)
         else:

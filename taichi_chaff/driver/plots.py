@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from taichi_chaff.driver.extents import read_columns
 from taichi_chaff.scenario.load import load_scenario
 
 if TYPE_CHECKING:
@@ -93,7 +94,7 @@ def extents_figure(ext) -> Figure:
     fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
     for name, color in (("x", "tab:blue"), ("y", "tab:green"), ("z", "tab:orange")):
         ax.plot(ext["t"], ext[f"{name}_len"], color=color, label=f"{name.upper()} (max-min)")
-        ax.plot(ext["t"], ext[f"{name}_p98"], color=color, ls="--", label=f"{name.upper()} (1-99%)")
+        ax.plot(ext["t"], ext[f"{name}_span_1_99"], color=color, ls="--", label=f"{name.upper()} (1-99%)")
     ax.set_xlabel("t / s")
     ax.set_ylabel("cloud extent / m")
     ax.grid(alpha=0.3)
@@ -129,7 +130,7 @@ def intensity_plot(columns: dict[str, dict], path: Path) -> None:
 def run_extents_plot(run_dir: str | Path) -> Path:
     """plots/extents.png of a run directory, from its extents.csv."""
     run_dir = Path(run_dir)
-    ext = np.atleast_1d(np.genfromtxt(run_dir / "extents.csv", delimiter=",", names=True))
+    ext = read_columns(run_dir / "extents.csv")
     path = run_dir / "plots" / "extents.png"
     extents_plot(ext, path)
     return path

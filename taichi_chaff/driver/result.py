@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_chaff.driver.extents import COLUMNS
+from taichi_chaff.driver.extents import COLUMNS, read_columns
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.physics.launcher import CloudState
 from taichi_chaff.scenario.load import load_scenario
@@ -109,18 +109,13 @@ class RunResult:
         return intensity_figure(self.intensity)
 
 
-def _csv_columns(path: Path) -> dict[str, np.ndarray]:
-    data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True))
-    return {c: np.asarray(data[c]) for c in data.dtype.names}
-
-
 def read_outputs(run_dir: Path, sc: Scenario) -> tuple[dict, dict]:
     """The intensity columns and the frame files of each camera in ``run_dir``."""
     intensity, frames = {}, {}
     for cam in sc.cameras:
         path = run_dir / f"intensity_{cam.name}.csv"
         if path.is_file():
-            intensity[cam.name] = _csv_columns(path)
+            intensity[cam.name] = read_columns(path)
         folder = run_dir / "frames" / cam.name
         if folder.is_dir():
             frames[cam.name] = sorted(folder.glob("frame_*.png"))
@@ -152,7 +147,7 @@ def open_run(run_dir: str | Path, snapshots: bool = True) -> RunResult:
     if not cfg.is_file() or not ext.is_file():
         raise ConfigError(f"{run_dir}: not a run directory (no config.yaml or extents.csv)")
     sc = load_scenario(cfg)
-    extents = _csv_columns(ext)
+    extents = read_columns(ext)
     t, states = (read_snapshots(run_dir / "snapshots.h5")
                  if snapshots and (run_dir / "snapshots.h5").is_file() else (np.zeros(0), []))
     intensity, frames = read_outputs(run_dir, sc)

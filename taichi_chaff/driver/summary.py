@@ -20,7 +20,7 @@ def print_summary(res, console: Console | None = None) -> None:
     e = res.extents
     for k in shown:
         tab.add_row(f"{t[k]:.2f}", *(f"{e[c][k]:.2f}" for c in ("x_len", "y_len", "z_len",
-                                                                "x_p98", "y_p98", "z_p98")),
+                                                                "x_span_1_99", "y_span_1_99", "z_span_1_99")),
                     f"{100 * e['grounded_frac'][k]:.0f}%")
     console.print(tab)
     if res.run_dir is not None:

@@ -28,9 +28,10 @@ from taichi_chaff.outdir import check_output_dir, open_first
 if TYPE_CHECKING:
     from taichi_chaff.render.renderer import Renderer
 
-COLUMNS = ("t", "frame", "x_len", "y_len", "x_p98", "y_p98", "x_c", "y_c", "area_m2", "signal",
+COLUMNS = ("t", "frame", "x_len", "y_len", "x_span_1_99", "y_span_1_99", "x_c", "y_c", "area_m2", "signal",
            "detections", "level", "intensity_w_sr", "carrier_tracked")
-POS_COLUMNS = ("pos_x_len", "pos_y_len", "pos_x_p98", "pos_y_p98", "pos_foils", "pos_intensity_w_sr")
+POS_COLUMNS = ("pos_x_len", "pos_y_len", "pos_x_span_1_99", "pos_y_span_1_99", "pos_foils",
+               "pos_intensity_w_sr")
 SIM_COLUMNS = tuple(f"sim_{c}" for c in COLUMNS[2:-1]) + POS_COLUMNS + ("iou", "ncc", "ncc_density")
 BACKGROUND_RENDERS = 4  # frames rendered with every chaff hidden: the run's background
 MONTAGE_FRAMES = 8
@@ -62,13 +63,13 @@ def _measure(cut: Cut, spec: CameraSpec) -> dict[str, float]:
     if spec.gain_counts_per_w_m2_sr is not None:
         out["intensity_w_sr"] = intensity_from_counts(cut.resid, cut.mask | cut.above, spec)
     if not len(rows):
-        return dict(out, x_len=0.0, y_len=0.0, x_p98=0.0, y_p98=0.0, x_c=np.nan, y_c=np.nan)
+        return dict(out, x_len=0.0, y_len=0.0, x_span_1_99=0.0, y_span_1_99=0.0, x_c=np.nan, y_c=np.nan)
     pts = np.stack([cols + 0.5, rows + 0.5], axis=1) - spec.origin(cut.pixels.shape)
     w = np.maximum(cut.resid[rows, cols], 0.0)
     for name, axis in zip("xy", spec.axes()):
         s = pts @ axis
         out[f"{name}_len"] = (np.ptp(s) + np.abs(axis).sum()) * m  # + one pixel's footprint
-        out[f"{name}_p98"] = weighted_span(s, w) * m
+        out[f"{name}_span_1_99"] = weighted_span(s, w) * m
         out[f"{name}_c"] = (s @ w / w.sum() if w.sum() > 0 else s.mean()) * m
     return out
 
@@ -141,7 +142,7 @@ class RunFrames:
     renderer: Renderer
 
 
-def render_run(run_dir: Path, spec: CameraSpec, shape: tuple[int, int], launch: int, n: int,
+def render_as_footage(run_dir: Path, spec: CameraSpec, shape: tuple[int, int], launch: int, n: int,
                arch: str = "cpu") -> RunFrames:
     """The run's snapshots that fall on footage frames, rendered, and background frames."""
     import h5py
@@ -248,7 +249,7 @@ def _plot_extents(rows: list[dict], path: Path, with_sim: bool) -> None:
 
     t = [r["t"] for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for ax, measure_, title in zip(axes, ("len", "p98"), ("envelope (max - min)", "1-99 % span")):
+    for ax, measure_, title in zip(axes, ("len", "span_1_99"), ("envelope (max - min)", "1-99 % span")):
         for name, colour in (("x", "C0"), ("y", "C1")):
             key = f"{name}_{measure_}"
             ax.plot(t, [r[key] for r in rows], color=colour, label=f"{name.upper()} footage")
@@ -291,7 +292,7 @@ def _report(rows, spec, seg, launch, auto, footage, run_dir) -> str:
                          f"tracked from {np.hypot(*car.vel):.3g} px/frame before launch, excluded; "
                          f"lost in {sum(r['carrier_tracked'] == 0 for r in rows)} frames (not measured)"),
         f"- at t = {last['t']:.3f} s: envelope X {_fmt(last['x_len'])} m, Y {_fmt(last['y_len'])} m; "
-        f"1-99 % X {_fmt(last['x_p98'])} m, Y {_fmt(last['y_p98'])} m; "
+        f"1-99 % X {_fmt(last['x_span_1_99'])} m, Y {_fmt(last['y_span_1_99'])} m; "
         f"{last['detections']:.0f} detections; mask area {_fmt(last['area_m2'])} m^2",
         f"- largest envelope: X {_fmt(np.nanmax([r['x_len'] for r in rows]))} m, "
         f"Y {_fmt(np.nanmax([r['y_len'] for r in rows]))} m", "",
@@ -313,13 +314,13 @@ def _report(rows, spec, seg, launch, auto, footage, run_dir) -> str:
                       f"detection maps {_fmt(np.nanmean([r['ncc_density'] for r in matched]))}",
                       "- RMS run (rendered) - footage: envelope X "
                       f"{_rms(matched, 'sim_x_len', 'x_len')} m, Y {_rms(matched, 'sim_y_len', 'y_len')} m; "
-                      f"1-99 % X {_rms(matched, 'sim_x_p98', 'x_p98')} m, "
-                      f"Y {_rms(matched, 'sim_y_p98', 'y_p98')} m",
+                      f"1-99 % X {_rms(matched, 'sim_x_span_1_99', 'x_span_1_99')} m, "
+                      f"Y {_rms(matched, 'sim_y_span_1_99', 'y_span_1_99')} m",
                       "- RMS run (rendered) - run (positions), the measurement's own error: envelope X "
                       f"{_rms(matched, 'sim_x_len', 'pos_x_len')} m, "
                       f"Y {_rms(matched, 'sim_y_len', 'pos_y_len')} m; 1-99 % X "
-                      f"{_rms(matched, 'sim_x_p98', 'pos_x_p98')} m, "
-                      f"Y {_rms(matched, 'sim_y_p98', 'pos_y_p98')} m", "",
+                      f"{_rms(matched, 'sim_x_span_1_99', 'pos_x_span_1_99')} m, "
+                      f"Y {_rms(matched, 'sim_y_span_1_99', 'pos_y_span_1_99')} m", "",
                       "Envelope (m) and per-frame figures; run: rendered / positions.", "",
                       "| t (s) | X footage | X run | Y footage | Y run | IoU | NCC | NCC maps |",
                       "|---|---|---|---|---|---|---|---|"]
@@ -354,7 +355,7 @@ def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare"
     seg = Segmenter(frames[:launch], valid, spec.segment)
     run = sim_seg = None
     if run_dir is not None:
-        run = render_run(run_dir, spec, shape, launch, n, arch)
+        run = render_as_footage(run_dir, spec, shape, launch, n, arch)
         sim_seg = Segmenter(run.background, valid, spec.segment, track=False)
     sim = run.frames if run is not None else {}
 

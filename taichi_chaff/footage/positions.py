@@ -39,7 +39,7 @@ def position_extents(rad: Radiometry, index: int, spec: CameraSpec, pos: np.ndar
                      region: np.ndarray | None = None) -> dict[str, float]:
     """Of the foils camera ``index`` detects at time t (in view, peak pixel at least
     ``level`` counts, inside ``region`` where given): the envelope ``x_len``, ``y_len``
-    (max - min), the 1-99 % span ``x_p98``, ``y_p98`` of their signal (each foil weighted
+    (max - min), the 1-99 % span ``x_span_1_99``, ``y_span_1_99`` of their signal (each foil weighted
     by its power at the aperture, I / R^2, as the footage's pixels weigh it), in metres
     along the footage's axes, and ``foils``, their number."""
     fi = rad.intensity(index, pos, triad, t)
@@ -55,7 +55,7 @@ def position_extents(rad: Radiometry, index: int, spec: CameraSpec, pos: np.ndar
     for name, axis in zip("xy", spec.axes()):
         s = pts @ axis * spec.metres_per_px
         out[f"{name}_len"] = float(np.ptp(s)) if len(s) else 0.0
-        out[f"{name}_p98"] = weighted_span(s, power)
+        out[f"{name}_span_1_99"] = weighted_span(s, power)
     return out
 
 

@@ -94,7 +94,7 @@ class Cut:
 
 
 @dataclass
-class Carrier:
+class CarrierBlob:
     """The carrier's blob, placed as at its brightest sighting (hot-core centroid ``c0``),
     and its image motion."""
 
@@ -116,7 +116,7 @@ class Track:
     VELOCITY_GAIN of the miss (so a changing image speed is followed); without one the
     carrier is lost there and coasts on its velocity. Frames are visited in order."""
 
-    def __init__(self, carrier: Carrier, last_frame: int, shape: tuple[int, int]):
+    def __init__(self, carrier: CarrierBlob, last_frame: int, shape: tuple[int, int]):
         self.c, self.shape = carrier, shape
         self.j, self.p, self.v = last_frame, carrier.p0 + carrier.vel * last_frame, carrier.vel.copy()
         self.misses = 0
@@ -229,7 +229,7 @@ class Segmenter:
         noise = max(self.sigma_f, mad_sigma(filt[region]))
         return filt, (filt > self.k * noise) & region, noise
 
-    def _track(self, resid: np.ndarray) -> Carrier | None:
+    def _track(self, resid: np.ndarray) -> CarrierBlob | None:
         """The component of each pre-launch frame with the largest summed signal, its hot
         core fitted at constant velocity."""
         seen = []  # (frame, hot-core centroid, mask, summed signal, peak)
@@ -260,7 +260,7 @@ class Segmenter:
         grown = cv2.dilate(blob, _disc(self.seg.carrier_margin_px))
         x, y, bw, bh = cv2.boundingRect(grown)
         template = np.ascontiguousarray(resid[best][y:y + bh, x:x + bw], dtype=np.float32)
-        return Carrier(blob=grown, c0=c0, p0=p0, vel=vel, peak=peak, half=max(bw, bh) // 2 + 1,
+        return CarrierBlob(blob=grown, c0=c0, p0=p0, vel=vel, peak=peak, half=max(bw, bh) // 2 + 1,
                        template=template, anchor=c0 - [x, y])
 
     def carrier_at(self, j: int, resid: np.ndarray) -> tuple[np.ndarray | None, float]:

@@ -21,7 +21,7 @@ from taichi_chaff.footage.readers import CameraSpec, valid_region
 from taichi_chaff.footage.segment import Segmenter
 from taichi_chaff.render.camera_file import geometry
 
-MEASURES = ("x_len", "y_len", "x_p98", "y_p98")  # of compare.measure and position_extents
+MEASURES = ("x_len", "y_len", "x_span_1_99", "y_span_1_99")  # of compare.measure and position_extents
 
 
 def camera_spec(sc, sight) -> CameraSpec:

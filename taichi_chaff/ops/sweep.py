@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_chaff.driver.extents import COLUMNS
+from taichi_chaff.driver.extents import COLUMNS, read_columns
 from taichi_chaff.errors import ConfigError, UserError, check_counts, check_positive
 from taichi_chaff.ops.progress import Display
 from taichi_chaff.outdir import check_output_dir, open_first
@@ -284,13 +284,13 @@ def merge(out: Path, members: list[Member], name: str = "sweep.nc") -> Path:
     for m in members:
         p = out / "members" / f"{m.index:05d}.csv"
         if p.exists():
-            tables[m.index] = np.atleast_1d(np.genfromtxt(p, delimiter=",", names=True))
+            tables[m.index] = read_columns(p)
     if not tables:
         return out / name
     idx = sorted(tables)
     t = tables[idx[0]]["t"]
     data = {c: (("member", "time"), np.stack([tables[i][c] for i in idx]))
-            for c in tables[idx[0]].dtype.names if c != "t"}
+            for c in tables[idx[0]] if c != "t"}
     by_index = {m.index: m for m in members}
     coords = {"member": idx, "time": t, "seed": ("member", [by_index[i].seed for i in idx])}
     for k, ov in enumerate(by_index[idx[0]].overrides):

@@ -27,7 +27,7 @@ from taichi_chaff.physics.aero import load_table
 from taichi_chaff.scenario.load import default_scenario_path
 
 B_CHORD = 0.030  # Table 1 chord: sideslip 90 deg, flow along the 30 mm side
-MEASURES = (("len", "max-min"), ("p98", "1-99 % span"))
+MEASURES = (("len", "max-min"), ("span_1_99", "1-99 % span"))
 
 
 def _pct(ours: float, ref: float) -> str:
@@ -102,8 +102,8 @@ def extents_table(ext: dict, ref_rows, axes: str, extra_grounded: bool = False) 
         line = f"| {t:.2f} |"
         for ax in axes:
             ref = float(r[f"{ax}_len_m"])
-            full, span = _at(ext, f"{ax}_len", t), _at(ext, f"{ax}_p98", t)
-            for m, v in (("len", full), ("p98", span)):
+            full, span = _at(ext, f"{ax}_len", t), _at(ext, f"{ax}_span_1_99", t)
+            for m, v in (("len", full), ("span_1_99", span)):
                 worst[m] = max(worst[m], abs(100.0 * (v.mean() - ref) / ref))
             line += (f" {_cell(full)} | {_cell(span)} | {ref:.1f} | {_pct(full.mean(), ref)} | "
                      f"{_pct(span.mean(), ref)} |")

@@ -36,7 +36,7 @@ def recovery_temperature(air_k: float, mach: float) -> float:
     return air_k * (1.0 + RECOVERY_FACTOR * 0.5 * (GAMMA_AIR - 1.0) * mach**2)
 
 
-class CarrierSignature:
+class CarrierQuads:
     """Quads (centres, axes, temperatures, emissivities) of the carrier as one camera sees it."""
 
     def __init__(self, sc: Scenario, air_k: float):

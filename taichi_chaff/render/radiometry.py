@@ -162,7 +162,7 @@ def path_radiance(range_m, extinction_per_km: float, air_radiance: float) -> np.
 
 
 @dataclass(frozen=True)
-class Atmosphere:
+class SceneRadiometry:
     """What the renderer needs of the scene, reduced to in-band numbers for one band."""
 
     extinction_per_km: float
@@ -172,13 +172,13 @@ class Atmosphere:
     eye_height_m: float  # camera height above the ground plane; <= 0: no ground seen
 
 
-def apparent_radiance(source, range_m, atm: Atmosphere) -> np.ndarray:
+def apparent_radiance(source, range_m, atm: SceneRadiometry) -> np.ndarray:
     """Radiance at the camera of a source at range R: tau L + L_path."""
     return (transmittance(range_m, atm.extinction_per_km) * source
             + path_radiance(range_m, atm.extinction_per_km, atm.air_radiance))
 
 
-def background_along(dirs: np.ndarray, atm: Atmosphere) -> np.ndarray:
+def background_along(dirs: np.ndarray, atm: SceneRadiometry) -> np.ndarray:
     """Apparent background along unit view directions (..., 3), y up: the ground plane
     (through the atmosphere) where the ray descends to it, else the sky."""
     down = -dirs[..., 1]

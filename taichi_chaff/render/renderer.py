@@ -19,12 +19,12 @@ from taichi_chaff.errors import ConfigError
 from taichi_chaff.kernels.render import FIXED, NEAR_M, NORMAL_BITS, FrameStack, camera_types
 from taichi_chaff.physics.atmosphere import isa
 from taichi_chaff.render import camera_file
-from taichi_chaff.render.carrier import CarrierSignature
+from taichi_chaff.render.carrier import CarrierQuads
 from taichi_chaff.render.frames import FrameWriter
 from taichi_chaff.render.radiometry import (
     DETECTION_K_SIGMA,
-    Atmosphere,
     BandRadiance,
+    SceneRadiometry,
     apparent_radiance,
     background_along,
     background_level,
@@ -97,7 +97,7 @@ class Sight:
         sn, band = sc.scene, cam.band_um
         ground_y = sc.ground.height_m if sc.ground.enabled else np.inf
         path_on = sn.path_radiance == "isothermal"
-        self.atm = Atmosphere(
+        self.atm = SceneRadiometry(
             extinction_per_km=sn.extinction_per_km,
             air_radiance=float(inband_radiance(air_k, band)) if path_on else 0.0,
             sky=background_level(sn.sky, band), ground=background_level(sn.ground, band),
@@ -219,7 +219,7 @@ class Renderer(Radiometry):
         self.stack = FrameStack(rt, [c.cam.resolution for c in cams], [c.psf for c in cams],
                                 quantiles, [c.view for c in cams], [c.adc for c in cams],
                                 [c.background for c in cams])
-        self.carrier = CarrierSignature(sc, self.air_k) if sc.carrier.signature.enabled else None
+        self.carrier = CarrierQuads(sc, self.air_k) if sc.carrier.signature.enabled else None
         self.drawn = 0  # frames drawn so far: the stamp of the tiles drawn in a frame
         f = self.stack.acc.snode.ptr  # Taichi's cache keys hold the fields' ids
         self.first = rt.first_launch("render", (
@@ -286,7 +286,7 @@ class Renderer(Radiometry):
 
     def with_carrier(self, c: Sight, t: float, pos, axes, excess, depth):
         """The chaffs' arrays with the carrier's quads as camera ``c`` sees them at time t
-        appended (``carrier.CarrierSignature``)."""
+        appended (``carrier.CarrierQuads``)."""
         chaff = self.scenario.chaff
         cpos, caxes = self.carrier.quads(c.eye, t, chaff.side_a_m, chaff.side_b_m)
         emission = self.carrier.emissivity * c.lookup(self.carrier.temperature)

@@ -35,7 +35,7 @@ class Chaff(_Strict):
         return self.density_kg_m3 * self.thickness_m * self.side_a_m * self.side_b_m
 
 
-class Atmosphere(_Strict):
+class AtmosphereSection(_Strict):
     altitude_m: Annotated[float, Field(ge=-500, le=20_000)] = 0.0
     temperature_offset_k: Annotated[float, Field(ge=-80, le=80)] = 0.0
     wind_m_s: Vec3 = (0.0, 0.0, 0.0)
@@ -300,7 +300,7 @@ class Time(_Strict):
         return v
 
 
-class Output(_Strict):
+class OutputSection(_Strict):
     snapshots: bool = True
 
 
@@ -313,7 +313,7 @@ class Scenario(_Strict):
     description: str = ""
     seed: Annotated[int, Field(ge=0, le=2**63 - 1, strict=True)] = 1
     chaff: Chaff = Chaff()
-    atmosphere: Atmosphere = Atmosphere()
+    atmosphere: AtmosphereSection = AtmosphereSection()
     carrier: Carrier = Carrier(mach=0.7)
     launcher: Launcher = Launcher()
     packets: Packets = Packets()
@@ -322,7 +322,7 @@ class Scenario(_Strict):
     rotation: Rotation = Rotation()
     ground: Ground = Ground()
     time: Time = Time()
-    output: Output = Output()
+    output: OutputSection = OutputSection()
     numerics: Numerics = Numerics()
     cameras: list[Camera] = []
     burn: Burn = Burn()
