@@ -5,10 +5,12 @@
 #   2. the step benchmark at N = 1e4 to 1e7;
 #   3. 0.2 s of the sled at N = 1e6 (`bench --run`, with the memory per chaff).
 # Each part writes its own file into OUT (default gpu_check/), so a part that runs out
-# of time leaves the earlier ones. Usage: scripts/gpu_check.sh [OUT]
+# of time leaves the earlier ones. Usage: .ci/gpu_check.sh [OUT]
 set -uo pipefail
 out=${1:-gpu_check}
 mkdir -p "$out"
+out=$(cd "$out" && pwd)  # OUT as given from here; the checks run from the repository root
+cd "$(dirname "$0")/.."
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv > "$out/gpu.csv" 2>&1
 python -m pytest -q --arch cuda -m gpu -p no:cacheprovider > "$out/gpu_tests.log" 2>&1
 echo "gpu tests: exit $?" | tee -a "$out/summary.txt"

@@ -12,7 +12,7 @@ import typing
 from pydantic import ValidationError
 
 from taichi_chaff.physics.aero import build_default_table, write_table
-from taichi_chaff.scenario.load import _error_line
+from taichi_chaff.scenario.load import error_line
 from taichi_chaff.scenario.schema import Aero
 
 REPO_DEFAULT = pathlib.Path(__file__).resolve().parents[1] / "data" / "aero" / "default.csv"
@@ -34,7 +34,7 @@ def main() -> None:
     try:
         aero = Aero(**{name: getattr(args, name) for name in Aero.TABLE_OPTIONS})
     except ValidationError as err:
-        parser.error(_error_line(err))
+        parser.error(error_line(err))
     table = build_default_table(args.source, aero)
     write_table(table, args.output)
     print(f"wrote {args.output} ({table.cx.size} grid points)")

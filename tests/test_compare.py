@@ -17,8 +17,9 @@ from taichi_chaff.cli import main
 from taichi_chaff.driver.runner import run
 from taichi_chaff.footage import readers
 from taichi_chaff.footage.compare import find_launch, render_as_footage
-from taichi_chaff.footage.positions import run_extents, weighted_span
+from taichi_chaff.footage.positions import weighted_span
 from taichi_chaff.footage.readers import load_camera, read_footage, valid_region
+from taichi_chaff.footage.roundtrip import round_trip
 from taichi_chaff.footage.segment import Segment, Segmenter
 from taichi_chaff.scenario.load import load_scenario
 
@@ -261,43 +262,25 @@ def test_8_bit_video_warns_in_one_line(footage, tmp_path, capsys):
 ROUND_TRIP_FROM_S = 0.1
 
 
-def round_trip(run_dir, root) -> dict[str, np.ndarray]:
-    """Per shipped imager: relative errors (x_len, y_len, x_span_1_99, y_span_1_99) of compare at its
-    defaults, the launch found in the frames (``launch_frame: auto``), against the
-    detectable foils' positions, per frame from ROUND_TRIP_FROM_S."""
-    out = {}
-    for index, cam in enumerate(load_scenario(run_dir / "config.yaml").cameras):
-        folder = run_dir / "frames" / cam.name
-        written = yaml.safe_load((folder / "camera.yaml").read_text())
-        launch = written.pop("launch_frame")
-        assert launch == round(cam.lead_in_s * cam.frame_rate_hz)
-        camera = root / f"{cam.name}.yaml"
-        camera.write_text(yaml.safe_dump(written))  # launch_frame: auto
-        out_dir = root / f"{cam.name}_out"
-        assert main(["compare", str(folder), "--camera", str(camera), "-o", str(out_dir)]) == 0
-        rows = read_csv(out_dir / "compare.csv")
-        assert launch <= rows[0]["frame"] <= launch + 3  # the launch, or as the foils ignite
-        rows = [r for r in rows if (r["frame"] - launch) / cam.frame_rate_hz >= ROUND_TRIP_FROM_S]
-        times = [(r["frame"] - launch) / cam.frame_rate_hz for r in rows]
-        truth = run_extents(run_dir, index, load_camera(camera), times, [r["level"] for r in rows])
-        measures = ("x_len", "y_len", "x_span_1_99", "y_span_1_99")
-        out[cam.name] = np.array([[r[c] / p[c] - 1 for c in measures]
-                                  for r, p in zip(rows, truth)])
-    return out
-
-
-def check_round_trip(errors: dict[str, np.ndarray]) -> None:
-    assert set(errors) == {"imager_1", "imager_2"}
-    for cam, e in errors.items():
-        median = np.median(np.abs(e), axis=0)
-        assert np.all(median < 0.05), (cam, median)
+def check_round_trip(run_dir, work) -> None:
+    """compare on each shipped imager's frames finds the launch written with them (or a
+    frame or three later, as the foils ignite) and measures the detectable foils'
+    extents within 5 % (median from ROUND_TRIP_FROM_S)."""
+    trips = round_trip(run_dir, work)
+    assert set(trips) == {"imager_1", "imager_2"}
+    for cam in load_scenario(run_dir / "config.yaml").cameras:
+        trip = trips[cam.name]
+        assert trip.launch == round(cam.lead_in_s * cam.frame_rate_hz)
+        assert trip.launch <= trip.rows[0]["frame"] <= trip.launch + 3
+        median = np.median(np.abs(trip.errors(ROUND_TRIP_FROM_S)), axis=0)
+        assert np.all(median < 0.05), (cam.name, median)
 
 
 def test_round_trip_through_the_sled_imagers(tmp_path):
     over = ["chaff.count=300", "time.duration_s=0.3", "time.output_interval_s=0.05", "time.dt_s=2e-4",
             "interference.enabled=false"]
     run(None, out_dir=tmp_path / "run", overrides=over, plots=False)
-    check_round_trip(round_trip(tmp_path / "run", tmp_path))
+    check_round_trip(tmp_path / "run", tmp_path)
     # --run on the sparse cloud: the run against imager_2's frames of itself, through the
     # camera file written with them and nothing else
     frames = tmp_path / "run" / "frames" / "imager_2"
@@ -316,7 +299,7 @@ def test_round_trip_through_the_sled_imagers(tmp_path):
 @pytest.mark.slow
 def test_round_trip_of_the_full_sled_scenario(tmp_path):
     run(None, out_dir=tmp_path / "run", plots=False)
-    check_round_trip(round_trip(tmp_path / "run", tmp_path))
+    check_round_trip(tmp_path / "run", tmp_path)
 
 
 def _bad(tmp_path, capsys, footage, cam):

@@ -20,7 +20,7 @@ from pydantic import Field, ValidationError
 from taichi_chaff.errors import ConfigError
 from taichi_chaff.footage.segment import Segment
 from taichi_chaff.scenario.base import Strict
-from taichi_chaff.scenario.load import _error_line, read_yaml_mapping
+from taichi_chaff.scenario.load import error_line, read_yaml_mapping
 
 PosFloat = Annotated[float, Field(gt=0)]
 FRAME_SUFFIXES = (".png", ".tif", ".tiff")
@@ -72,7 +72,7 @@ def load_camera(path: str | Path) -> CameraSpec:
     try:
         spec = CameraSpec.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(f"--camera {path}: {_error_line(err)}") from None
+        raise ConfigError(f"--camera {path}: {error_line(err)}") from None
     if spec.mask is not None:  # resolved against the YAML's folder
         spec = spec.model_copy(update={"mask": str(path.parent / spec.mask)})
     return spec

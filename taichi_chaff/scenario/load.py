@@ -18,7 +18,8 @@ from taichi_chaff.errors import ConfigError
 from taichi_chaff.scenario.schema import Scenario
 
 
-def _error_line(err: ValidationError) -> str:
+def error_line(err: ValidationError) -> str:
+    """The first error of a pydantic validation as one line: ``key.path: message (got value)``."""
     e = err.errors()[0]
     loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
     msg = e["msg"].removeprefix("Value error, ")
@@ -284,7 +285,7 @@ def load_scenario(source: str | os.PathLike | dict | Scenario | None = None,
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_error_line(err)) from None
+        raise ConfigError(error_line(err)) from None
 
 
 def describe(sc: Scenario) -> str:
