@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_chaff.driver.extents import COLUMNS
-from taichi_chaff.errors import ConfigError, UserError
+from taichi_chaff.driver.extents import COLUMNS, read_columns
+from taichi_chaff.errors import ConfigError, UserError, check_counts, check_positive
 from taichi_chaff.outdir import check_output_dir, open_first
 from taichi_chaff.progress import Display
 from taichi_chaff.scenario.load import key_takes_integers, load_scenario, load_yaml
@@ -147,10 +147,8 @@ def sweep(scenario, vary: list[str], seeds: int = 1, out: str | Path = "sweep",
     that fails twice is named on stderr; the sweep then writes the others and raises
     ``MembersFailed``. ``quiet`` leaves out the progress bar and the resume line.
     """
-    if workers is not None and workers < 0:
-        raise ConfigError("--workers: must be >= 0")
-    if connect_timeout <= 0:
-        raise ConfigError("--connect-timeout: must be > 0")
+    check_counts(1, seeds=seeds)
+    check_cluster(workers, connect_timeout)
     base = load_scenario(scenario, overrides)
     members = plan(base, [parse_vary(v) for v in vary], seeds)
     out = check_output_dir(out, resume="manifest.json")  # a stopped sweep resumes in its own
@@ -161,6 +159,12 @@ def sweep(scenario, vary: list[str], seeds: int = 1, out: str | Path = "sweep",
     if failed:
         raise MembersFailed(out, failed, len(members))
     return out
+
+
+def check_cluster(workers: int | None, connect_timeout: float) -> None:
+    """A ``ConfigError`` unless ``workers`` is None or >= 0 and ``connect_timeout`` > 0."""
+    check_counts(0, workers=workers)
+    check_positive(connect_timeout=connect_timeout)
 
 
 def run_members(base: Scenario, members: list[Member], out: Path, manifest: dict,
@@ -280,13 +284,13 @@ def merge(out: Path, members: list[Member], name: str = "sweep.nc") -> Path:
     for m in members:
         p = out / "members" / f"{m.index:05d}.csv"
         if p.exists():
-            tables[m.index] = np.atleast_1d(np.genfromtxt(p, delimiter=",", names=True))
+            tables[m.index] = read_columns(p)
     if not tables:
         return out / name
     idx = sorted(tables)
     t = tables[idx[0]]["t"]
     data = {c: (("member", "time"), np.stack([tables[i][c] for i in idx]))
-            for c in tables[idx[0]].dtype.names if c != "t"}
+            for c in tables[idx[0]] if c != "t"}
     by_index = {m.index: m for m in members}
     coords = {"member": idx, "time": t, "seed": ("member", [by_index[i].seed for i in idx])}
     for k, ov in enumerate(by_index[idx[0]].overrides):

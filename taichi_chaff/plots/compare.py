@@ -15,7 +15,7 @@ def plot_extents(rows: list[dict], path: Path, with_sim: bool) -> None:
     plt = pyplot()
     t = [r["t"] for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for ax, measure_, title in zip(axes, ("len", "p98"), ("envelope (max - min)", "1-99 % span")):
+    for ax, measure_, title in zip(axes, ("len", "span_1_99"), ("envelope (max - min)", "1-99 % span")):
         for name, colour in (("x", "C0"), ("y", "C1")):
             key = f"{name}_{measure_}"
             ax.plot(t, [r[key] for r in rows], color=colour, label=f"{name.upper()} footage")
