@@ -368,7 +368,7 @@ def test_options_reach_the_library_only_when_given(capsys, monkeypatch, tmp_path
     """`validate --count 2e2` passes count=200 (1e3 notation allowed); without the
     option the library's default applies (no count argument)."""
     calls = []
-    monkeypatch.setattr("taichi_chaff.ops.validate.validate", lambda out, **kw: calls.append(kw))
+    monkeypatch.setattr("taichi_chaff.validation.report.validate", lambda out, **kw: calls.append(kw))
     for extra in (["--count", "2e2"], ["--seeds", "3"]):
         rc, _, err = run_cli(capsys, ["validate", "-o", str(tmp_path / "v.md"), *extra])
         assert rc == 0, err

@@ -138,21 +138,21 @@ def test_error_classes_keep_their_builtin_bases():
 
 
 @pytest.mark.parametrize("function, args, kwargs, message", [
-    ("ops.sweep.sweep", [None, []], {"seeds": 0}, "seeds = 0: must be an integer >= 1"),
-    ("ops.sweep.sweep", [None, []], {"workers": -2}, "workers = -2: must be an integer >= 0"),
-    ("ops.predict.predict", [None], {"members": 1}, "members = 1: must be an integer >= 2"),
-    ("ops.predict.predict", [None], {"connect_timeout": float("nan")},
+    ("ensembles.sweep.sweep", [None, []], {"seeds": 0}, "seeds = 0: must be an integer >= 1"),
+    ("ensembles.sweep.sweep", [None, []], {"workers": -2}, "workers = -2: must be an integer >= 0"),
+    ("ensembles.predict.predict", [None], {"members": 1}, "members = 1: must be an integer >= 2"),
+    ("ensembles.predict.predict", [None], {"connect_timeout": float("nan")},
      "connect_timeout = nan: must be a finite number > 0"),
-    ("ops.calibrate.calibrate", [None, "m.csv", ["aero.cx0=0:1"]], {"starts": 0},
+    ("ensembles.calibrate.calibrate", [None, "m.csv", ["aero.cx0=0:1"]], {"starts": 0},
      "starts = 0: must be an integer >= 1"),
-    ("ops.validate.validate", [], {"count": 2.5}, "count = 2.5: must be an integer >= 1"),
+    ("validation.report.validate", [], {"count": 2.5}, "count = 2.5: must be an integer >= 1"),
 ])
 def test_library_refuses_bad_counts_by_argument_name(tmp_path, function, args, kwargs, message):
     """A library function called with a bad count raises a ``UserError`` naming its
     argument and value (not a command-line flag), before anything is written."""
     module, name = f"taichi_chaff.{function}".rsplit(".", 1)
     call = getattr(importlib.import_module(module), name)
-    out = {"ops.calibrate.calibrate": {}}.get(function, {"out": tmp_path / "out"})
+    out = {"ensembles.calibrate.calibrate": {}}.get(function, {"out": tmp_path / "out"})
     with pytest.raises(UserError) as exc:
         call(*args, **kwargs, **out)
     assert str(exc.value) == message
