@@ -1,4 +1,4 @@
-"""Fixtures and hooks of the test suite; the shared helpers are in ``helpers.py``.
+"""Fixtures and hooks of the test suite; the shared helpers are in ``support/``.
 
 ``--arch`` picks the Taichi arch of the tests marked ``gpu`` (default cpu, where they
 run with the rest). With ``--arch cuda`` only those run: the others start Taichi on
@@ -10,6 +10,10 @@ from __future__ import annotations
 import pytest
 
 from taichi_chaff import runtime
+
+# The fixtures that tests of more than one tier share (tests/support)
+pytest_plugins = ["api_common", "cli_common", "compare_common", "grid_common",
+                  "outputs_common", "predict_common"]
 
 
 def pytest_addoption(parser):

@@ -312,7 +312,7 @@ class Plots(Output):
     soon as its snapshot is taken, and the extents against time at the end.
 
     A view shows the snapshot nearest its time (the first of two equally near) among
-    those of snapshots.h5, within their time span, as ``plots.run.plot_run`` picks it."""
+    those of snapshots.h5, within their time span."""
 
     @classmethod
     def make(cls, run):

@@ -11,7 +11,6 @@ import numpy as np
 
 from taichi_chaff.driver.extents import read_columns
 from taichi_chaff.plots.backend import pyplot
-from taichi_chaff.scenario.load import load_scenario
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -26,12 +25,6 @@ FIG_WIDTH = 14.0  # inches
 def view_path(plots_dir: Path, t: float) -> Path:
     """The cloud views at the snapshot time t."""
     return Path(plots_dir) / f"cloud_t{t:.2f}s.png"
-
-
-def ground_height(run_dir: Path) -> float | None:
-    """The run's ground height (m), from its config.yaml; None where the ground is off."""
-    ground = load_scenario(run_dir / "config.yaml").ground
-    return ground.height_m if ground.enabled else None
 
 
 def view_limits(pos: np.ndarray, i: int, j: int, ground: float | None):
@@ -124,24 +117,3 @@ def run_extents_plot(run_dir: str | Path) -> Path:
     path = run_dir / "plots" / "extents.png"
     extents_plot(ext, path)
     return path
-
-
-def plot_run(run_dir: str | Path) -> list[Path]:
-    import h5py
-
-    run_dir = Path(run_dir)
-    out = run_dir / "plots"
-    out.mkdir(exist_ok=True)
-    made = [run_extents_plot(run_dir)]
-    h5 = run_dir / "snapshots.h5"
-    if h5.exists():
-        ground = ground_height(run_dir)
-        with h5py.File(h5, "r") as f:
-            times = f["t"][:]
-            for t in VIEW_TIMES:
-                if len(times) and times.min() - 1e-9 <= t <= times.max() + 1e-9:
-                    k = int(np.argmin(np.abs(times - t)))
-                    p = view_path(out, times[k])
-                    cloud_views(f["pos"][k], f["grounded"][k], times[k], ground, p)
-                    made.append(p)
-    return made
