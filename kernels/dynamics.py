@@ -39,29 +39,41 @@ def capacity(n: int) -> int:
 
 
 @ti.func
-def semi_implicit(w, hh, acc, kd, terms: ti.template()):
-    """w advanced by hh with the rate acc explicit and the damping rates kd (of w_x,
-    w_y, w_z; w_y's only with the plate model) implicit: (w + hh acc) / (1 + hh k)."""
-    out = w + hh * acc
-    for c in ti.static((0, 1, 2) if terms.plate else (0, 2)):
-        out[c] /= 1.0 + hh * kd[c]
+def damps(p: ti.template(), c: ti.template()):
+    """Whether the damping acts on component c of omega: w_x and w_z always, w_y with the
+    plate model (a constant but for c = 1)."""
+    out = 1
+    if ti.static(c == 1):
+        out = p.plate_on
     return out
 
 
 @ti.func
-def damped(w, hh, acc, kd, terms: ti.template()):
+def semi_implicit(p: ti.template(), w, hh, acc, kd):
+    """w advanced by hh with the rate acc explicit and the damping rates kd (of w_x,
+    w_y, w_z; w_y's only with the plate model) implicit: (w + hh acc) / (1 + hh k)."""
+    out = w + hh * acc
+    for c in ti.static(range(3)):
+        if damps(p, c):
+            out[c] /= 1.0 + hh * kd[c]
+    return out
+
+
+@ti.func
+def damped(p: ti.template(), w, hh, acc, kd):
     """w advanced by hh with the rate acc and the damping rates kd (of w_x, w_y, w_z;
     w_y's only with the plate model) held constant, exactly: w e^-z + hh acc (1 - e^-z)
     / z, z = hh k (exponential Euler; the series below z = 0.01, where the quotient
     loses digits)."""
     out = w + hh * acc
-    for c in ti.static((0, 1, 2) if terms.plate else (0, 2)):
-        z = hh * kd[c]
-        e = ti.exp(-z)
-        phi = 1.0 - z / 2.0 * (1.0 - z / 3.0 * (1.0 - z / 4.0 * (1.0 - z / 5.0)))
-        if z >= 0.01:
-            phi = (1.0 - e) / z
-        out[c] = w[c] * e + hh * acc[c] * phi
+    for c in ti.static(range(3)):
+        if damps(p, c):
+            z = hh * kd[c]
+            e = ti.exp(-z)
+            phi = 1.0 - z / 2.0 * (1.0 - z / 3.0 * (1.0 - z / 4.0 * (1.0 - z / 5.0)))
+            if z >= 0.01:
+                phi = (1.0 - e) / z
+            out[c] = w[c] * e + hh * acc[c] * phi
     return out
 
 
@@ -71,14 +83,18 @@ class ChaffFields:
     the coefficient and damping tables, and the step kernel, typed by the runtime ``rt``
     (taichi_chaff.runtime.Runtime)."""
 
-    def __init__(self, rt, cap: int, coef_shape, damp_shape, packets: bool = False):
-        self.rt, self.capacity = rt, cap
+    def __init__(self, rt, cap: int, coef_shape, damp_shape, stream_damp_shape, packets: bool = False):
+        self.rt, self.capacity, self.packets = rt, cap, packets
         n = cap
         dtype = rt.float
         # Scalars of one simulation, in a 0-d struct field written once (``params``), which
         # each chaff copies into registers: an argument is packed anew at every launch
-        # (docs/performance.md, "Kernel launches").
+        # (docs/performance.md, "Kernel launches"). The switches of physics/terms.py's
+        # ``Terms`` are members too (``<term>_on``, 0 or 1): every scenario runs the same
+        # compiled kernels whichever terms it turns on (docs/performance.md, "Compilation").
         members = dict(
+            aero_on=ti.i32, damping_on=ti.i32, euler_on=ti.i32, ground_on=ti.i32,
+            plate_on=ti.i32, wake_on=ti.i32,
             n=ti.i32, dt=float, nsub=ti.i32, rho=float, sound=float, wind=rt.vec3, gravity=rt.vec3,
             mass=float, side_a=float, side_b=float, inertia=rt.vec3, cp_sign=float,
             damping_scale=float, ground_h=float, tab_origin=rt.vec3, tab_step=rt.vec3,
@@ -101,8 +117,10 @@ class ChaffFields:
         self.ax = ti.field(dtype, shape=n)
         self.ay = ti.field(dtype, shape=n)
         self.coef = ti.Vector.field(3, dtype, shape=coef_shape)  # cx', cy', xF/c
-        # E_x, E_z over (u, xi): xi = 0 only for the paper's still-air damping
+        # E_x, E_z over u in still air (eq. 19), and over (u, xi) in the free stream (the plate
+        # model's); both are there whatever the model, so that one layout serves every scenario
         self.damp = ti.Vector.field(2, dtype, shape=damp_shape)
+        self.stream_damp = ti.Vector.field(2, dtype, shape=stream_damp_shape)
         # Adaptive stepping: each chaff's next trial step, and its accepted and rejected steps.
         self.h = ti.field(dtype, shape=n)
         self.accepted = ti.field(ti.i32, shape=n)
@@ -161,7 +179,7 @@ class ChaffFields:
         """E_x, E_z of the strip damping in the free stream at (u, xi), bilinear:
         M_d = -c rho (W' + |vn| / L) (E_x wx, 0, E_z wz) (physics/damping.py,
         ``stream_rate_table``; docs/model.md, "The quasi-steady plate model")."""
-        nu, nx = ti.static(self.damp.shape[0], self.damp.shape[1])
+        nu, nx = ti.static(self.stream_damp.shape[0], self.stream_damp.shape[1])
         s = ti.abs(wx) + ti.abs(wz)
         u, xi = 0.0, 1.0
         if s > 0.0:
@@ -173,7 +191,7 @@ class ChaffFields:
         i = ti.min(ti.cast(u, ti.i32), nu - 2)
         j = ti.min(ti.cast(xi, ti.i32), nx - 2)
         fu, fx = u - i, xi - j
-        d = ti.static(self.damp)
+        d = ti.static(self.stream_damp)
         lo = ti.math.mix(d[i, j], d[i, j + 1], fx)
         hi = ti.math.mix(d[i + 1, j], d[i + 1, j + 1], fx)
         return ti.math.mix(lo, hi, fu)
@@ -252,20 +270,20 @@ class ChaffFields:
         return u * e
 
     @ti.func
-    def air_at(self, p: ti.template(), x, t, terms: ti.template()):
+    def air_at(self, p: ti.template(), x, t):
         """Air velocity at x, time t: the wind, plus the carrier's wake and its ground image."""
         out = p.wind
-        if ti.static(terms.wake):
+        if p.wake_on:
             c = p.wake_c0 + (p.wake_speed * t) * p.wake_e
             out += self.wake_along(p, c, p.wake_e, x)
-            if ti.static(terms.ground):
+            if p.ground_on:
                 mirror = self.rt.vec3(1.0, -1.0, 1.0)
                 image = c * mirror + self.rt.vec3(0.0, 2.0 * p.ground_h, 0.0)
                 out += self.wake_along(p, image, p.wake_e * mirror, x)
         return out
 
     @ti.func
-    def load(self, p: ti.template(), i, v, air, q, w, terms: ti.template()):
+    def load(self, p: ti.template(), i, v, air, q, w):
         """Aerodynamic force (ground frame; with the plate model, the force that over the
         mass gives the acceleration less gravity), moment (body frame), broadside cx' (the
         damping's c of eq. 19) and, with the plate model, the normal air speed |nd . vr| and
@@ -275,7 +293,7 @@ class ChaffFields:
         m_b = self.rt.vec3(0.0)
         cbd = 0.0
         flow = self.rt.vec2(0.0)
-        if ti.static(terms.aero):
+        if p.aero_on:
             vr = v - air
             speed = vr.norm()
             nv = self.rt.vec3(0.0)
@@ -287,9 +305,9 @@ class ChaffFields:
             R = quat_to_mat(q)
             f, m_g = self.aero(p, i, nv, q_s, m0, fm, R)
             m_b = R.transpose() @ m_g
-            if ti.static(terms.damping):
+            if p.damping_on:
                 cbd = self.broadside_cx(m0, fm)
-            if ti.static(terms.plate):
+            if p.plate_on:
                 f = self.plate_terms(p, i, vr, R, w, f)
                 # the normal speed the strip damping sees: none with aero.stream_damping off
                 vn = p.stream_damping * ti.abs(R[:, 1].dot(vr))
@@ -316,7 +334,7 @@ class ChaffFields:
         return out
 
     @ti.func
-    def rates(self, p: ti.template(), w, m_b, cbd, flow, terms: ti.template()):
+    def rates(self, p: ti.template(), w, m_b, cbd, flow):
         """Terms of dw/dt at w for a fixed attitude: the inertia (principal moments, or
         the scalar J about the rotation axis of eqs. 16-18), the gyroscopic term of
         Euler's equations, and the strip-damping rates k_x, k_z of eq. (19) over the
@@ -325,7 +343,7 @@ class ChaffFields:
         spin about the normal, from flow[1] and von Karman's rotating disk)."""
         i_eff = p.inertia
         gyro = self.rt.vec3(0.0)
-        if ti.static(terms.euler):
+        if p.euler_on:
             gyro = w.cross(p.inertia * w) / p.inertia
         else:  # J = I . d^2 with d the unit axis: w, else the moment, else y_b
             j = p.inertia[1]
@@ -336,12 +354,12 @@ class ChaffFields:
                 j = p.inertia.dot(m_b * m_b) / m2
             i_eff = self.rt.vec3(j)
         kd = self.rt.vec3(0.0)
-        if ti.static(terms.damping):
+        if p.damping_on:
             wn = ti.sqrt(w[0] * w[0] + w[2] * w[2])
             e = self.rt.vec2(0.0)
             c = p.damping_scale * cbd * p.rho
             ky = 0.0
-            if ti.static(terms.plate):
+            if p.plate_on:
                 e = self.stream_damping_coeffs(p, w[0], w[2], flow[0])
                 c *= wn + flow[0] / p.half_diag
                 if p.spin_friction > 0.0:
@@ -358,19 +376,19 @@ class ChaffFields:
         return m_b / i_eff - gyro, kd
 
     @ti.func
-    def kick(self, p: ti.template(), w, m_b, hh, cbd, flow, terms: ti.template()):
+    def kick(self, p: ti.template(), w, m_b, hh, cbd, flow):
         """Angular velocity over hh at a fixed attitude, second order: the rates at the
         midpoint w(hh/2) of a semi-implicit predictor, w / (1 + k hh / 2), held over hh
         with the damping integrated exactly (``damped``: exponential midpoint), so that
         a stiff damping neither destabilises nor flips the sign of w (docs/model.md,
         "Rotation"). Also returns the rates at w (for the error estimate)."""
-        acc, kd = self.rates(p, w, m_b, cbd, flow, terms)
-        w_mid = semi_implicit(w, 0.5 * hh, acc, kd, terms)
-        acc_mid, kd_mid = self.rates(p, w_mid, m_b, cbd, flow, terms)
-        return damped(w, hh, acc_mid, kd_mid, terms), acc, kd
+        acc, kd = self.rates(p, w, m_b, cbd, flow)
+        w_mid = semi_implicit(p, w, 0.5 * hh, acc, kd)
+        acc_mid, kd_mid = self.rates(p, w_mid, m_b, cbd, flow)
+        return damped(p, w, hh, acc_mid, kd_mid), acc, kd
 
     @ti.func
-    def advance_one(self, p: ti.template(), i, x, v, q, w, t, h, terms: ti.template()):
+    def advance_one(self, p: ti.template(), i, x, v, q, w, t, h, adaptive: ti.template()):
         """One step of length h of chaff i from state (x, v, q, w) at time t: the new state
         and, when adaptive, the error estimate scaled by the tolerance (accept at <= 1).
 
@@ -381,43 +399,43 @@ class ChaffFields:
         mean of the accelerations over the sub-step ends (Heun's method for nsub = 1), the
         position the mean velocity."""
         hs = h / p.nsub
-        air0 = self.air_at(p, x, t, terms)
+        air0 = self.air_at(p, x, t)
         air = air0
-        f, m_b, cbd, flow = self.load(p, i, v, air0, q, w, terms)
+        f, m_b, cbd, flow = self.load(p, i, v, air0, q, w)
         a0 = f / p.mass + p.gravity
         f_sum = 0.5 * f
         w0 = w
         acc0, kd0 = self.rt.vec3(0.0), self.rt.vec3(0.0)
         turn = self.rt.vec3(0.0)  # the rotation vector's departure from Euler's, h w0
         for k in range(p.nsub):
-            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, terms)
+            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow)
             if k == 0:
                 acc0, kd0 = acc, kd
             q = rotate_about(q, w, hs)
             turn += hs * (w - w0)
-            if ti.static(terms.wake):
-                air = self.air_at(p, x + (k + 1) * hs * v, t + (k + 1) * hs, terms)
-            f, m_b, cbd, flow = self.load(p, i, v + (k + 1) * hs * a0, air, q, w, terms)
+            if p.wake_on:
+                air = self.air_at(p, x + (k + 1) * hs * v, t + (k + 1) * hs)
+            f, m_b, cbd, flow = self.load(p, i, v + (k + 1) * hs * a0, air, q, w)
             f_sum += (0.5 if k == p.nsub - 1 else 1.0) * f
-            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow, terms)
+            w, acc, kd = self.kick(p, w, m_b, 0.5 * hs, cbd, flow)
         a = f_sum / (p.nsub * p.mass) + p.gravity
         v_new = v + h * a
         x_new = x + 0.5 * h * (v + v_new)
         err = 0.0
-        if ti.static(terms.adaptive):
+        if ti.static(adaptive):
             # Differences to the embedded Euler step (semi-implicit in the damping), each
             # over its scale (docs/model.md, "Time stepping").
             speed = ti.max((v - air0).norm(), (v_new - air).norm())
             e_v = h * (a - a0).norm() / (speed + V_FLOOR)
-            e_w = (w - semi_implicit(w0, h, acc0, kd0, terms)).norm() / (
+            e_w = (w - semi_implicit(p, w0, h, acc0, kd0)).norm() / (
                 ti.max(w0.norm(), w.norm()) + speed / p.rate_length + TINY)
             err = ti.max(ti.max(e_v, e_w), turn.norm()) / p.rtol
         return x_new, v_new, q, w, err
 
     @ti.func
-    def land(self, p: ti.template(), x, v, w, g, terms: ti.template()):
+    def land(self, p: ti.template(), x, v, w, g):
         """Ground plane: a chaff at or below it stops there, grounded."""
-        if ti.static(terms.ground):
+        if p.ground_on:
             if x[1] <= p.ground_h:
                 x[1] = p.ground_h
                 v = self.rt.vec3(0.0)
@@ -426,38 +444,38 @@ class ChaffFields:
         return x, v, w, g
 
     @ti.func
-    def advance_entity(self, p: ti.template(), i, x, v, q, w, t, h, n_in, terms: ti.template()):
+    def advance_entity(self, p: ti.template(), i, x, v, q, w, t, h, n_in, adaptive: ti.template()):
         """``advance_one`` for a foil; with packets, the packet's step (kernels/packets.py)
         for an entity of n_in > 1 foils. Also returns the foils shed over the step."""
         x1, v1, q1, w1, err, shed = x, v, q, w, 0.0, 0.0
-        if ti.static(terms.packets):
+        if ti.static(self.packets):
             if n_in > 1:
-                air0 = self.air_at(p, x, t, terms)
-                air1 = self.air_at(p, x + h * v, t + h, terms)
+                air0 = self.air_at(p, x, t)
+                air1 = self.air_at(p, x + h * v, t + h)
                 dv, speed = 0.0, 0.0
                 x1, v1, q1, dv, speed, shed = packets.packet_step(self, p, x, v, q, w, air0, air1, h,
                                                                   n_in)
-                if ti.static(terms.adaptive):
+                if ti.static(adaptive):
                     err = dv / (speed + V_FLOOR) / p.rtol
             else:
-                x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t, h, terms)
+                x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t, h, adaptive)
         else:
-            x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t, h, terms)
+            x1, v1, q1, w1, err = self.advance_one(p, i, x, v, q, w, t, h, adaptive)
         return x1, v1, q1, w1, err, shed
 
     @ti.func
-    def shed_after(self, p: ti.template(), x, v, q, t, n_in, shed, faces, terms: ti.template()):
+    def shed_after(self, p: ti.template(), x, v, q, t, n_in, shed, faces):
         """With packets, what a packet of n_in > 1 foils releases after a step ending at time
         t, in the air there (``packets.shed_foils``): the foils left, the fraction carried
         over, the exposed faces and its centre; else these unchanged."""
-        if ti.static(terms.packets):
+        if ti.static(self.packets):
             if n_in > 1:
-                air = self.air_at(p, x, t, terms)
+                air = self.air_at(p, x, t)
                 n_in, shed, faces, x = packets.shed_foils(p, x, v - air, q, n_in, shed)
         return n_in, shed, faces, x
 
     @ti.func
-    def advance_all(self, nsteps, terms: ti.template()):
+    def advance_all(self, nsteps, adaptive: ti.template()):
         """Advance every airborne chaff by nsteps steps of dt or, adaptive, over the span
         nsteps dt in steps of its own (HNW I, sec. II.4; docs/model.md); with packets, then
         release the foils they shed. Top-level loops of the kernel that calls it."""
@@ -467,12 +485,12 @@ class ChaffFields:
             x, v, q, w = self.pos[i], self.vel[i], self.quat[i], self.omega[i]
             g = self.grounded[i]
             t0 = 0.0
-            if ti.static(terms.wake):
+            if p.wake_on:
                 t0 = self.clock[None]
             n_in, shed, faces = 1, 0.0, 0
-            if ti.static(terms.packets):
+            if ti.static(self.packets):
                 n_in, shed, faces = self.count[i], self.shed[i], self.faces[i]
-            if ti.static(terms.adaptive):
+            if ti.static(adaptive):
                 span = nsteps * p.dt
                 h, t = self.h[i], 0.0
                 n_acc, n_rej = 0, 0
@@ -485,14 +503,14 @@ class ChaffFields:
                     elif 2.0 * h > rest:  # two equal steps rather than a sliver
                         hh = 0.5 * rest
                     x1, v1, q1, w1, err, d_shed = self.advance_entity(p, i, x, v, q, w, t0 + t, hh,
-                                                                      n_in, terms)
+                                                                      n_in, adaptive)
                     fac = SAFETY / ti.sqrt(ti.max(err, 1e-12))  # error ~ h^2 (order 1 estimate)
                     if err <= 1.0 or hh <= p.dt_min or err != err:  # NaN: the driver stops
                         x, v, q, w = x1, v1, q1, w1
                         t = span if hh == rest else t + hh
                         n_in, shed, faces, x = self.shed_after(p, x, v, q, t0 + t, n_in, shed + d_shed,
-                                                               faces, terms)
-                        x, v, w, g = self.land(p, x, v, w, g, terms)
+                                                               faces)
+                        x, v, w, g = self.land(p, x, v, w, g)
                         h = ti.min(hh * ti.min(ti.max(fac, FAC_MIN), fac_max), p.dt_max)
                         fac_max = FAC_MAX
                         n_acc += 1
@@ -507,23 +525,23 @@ class ChaffFields:
                 for k in range(nsteps):
                     if g == 0:
                         x, v, q, w, err, d_shed = self.advance_entity(p, i, x, v, q, w, t0 + k * p.dt,
-                                                                      p.dt, n_in, terms)
+                                                                      p.dt, n_in, adaptive)
                         n_in, shed, faces, x = self.shed_after(p, x, v, q, t0 + (k + 1) * p.dt, n_in,
-                                                               shed + d_shed, faces, terms)
-                        x, v, w, g = self.land(p, x, v, w, g, terms)
+                                                               shed + d_shed, faces)
+                        x, v, w, g = self.land(p, x, v, w, g)
             self.pos[i], self.vel[i], self.quat[i], self.omega[i] = x, v, q, w
             self.normal[i] = quat_to_mat(q)[:, 1]
             self.grounded[i] = g
-            if ti.static(terms.wake):
-                self.air[i] = self.air_at(p, x, t0 + nsteps * p.dt, terms)
-            if ti.static(terms.packets):
+            if p.wake_on:
+                self.air[i] = self.air_at(p, x, t0 + nsteps * p.dt)
+            if ti.static(self.packets):
                 self.count[i], self.shed[i], self.faces[i] = n_in, shed, faces
-        if ti.static(terms.packets):
+        if ti.static(self.packets):
             packets.release_pass(self)
 
     def _step_kernel(self):
         @ti.kernel
-        def step(nsteps: ti.i32, terms: ti.template()):
-            self.advance_all(nsteps, terms)
+        def step(nsteps: ti.i32, adaptive: ti.template()):
+            self.advance_all(nsteps, adaptive)
 
         return step

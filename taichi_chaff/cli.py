@@ -1,5 +1,5 @@
 """Command line: ``taichi-chaff run | render | validate | bench | sweep | predict | calibrate |
-compare | scenarios`` (also ``python -m taichi_chaff``).
+compare | scenarios | warmup`` (also ``python -m taichi_chaff``).
 
 Every bad input (a ``UserError``) ends with one line on stderr and exit code 2,
 before anything is written. Any other exception is a bug: its traceback, a line
@@ -199,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--numpy-max", type=float, default=100_000,
                    help="largest N timed with the NumPy reference")
     _common(b)
+    wu = _command(sub, "warmup", "compile the default run's kernels into the kernel cache, once per "
+                  "machine, so that the first run starts at once", "taichi-chaff warmup")
+    _common(wu)
     sw = _command(sub, "sweep", "parameter grid / Monte Carlo ensemble on Dask",
                   "taichi-chaff sweep --vary chaff.count=500,1000,2000 --seeds 4 -o sweep_count",
                   "taichi-chaff sweep aircraft_0p8ma --vary aero.cx0=0.005:0.02:4 --workers 0",
@@ -386,6 +389,14 @@ def _bench(args) -> int:
     return 0
 
 
+def _cmd_warmup(args) -> int:
+    from taichi_chaff.driver.warmup import warmup
+
+    seconds = warmup(arch=args.arch, threads=args.threads)
+    _note(args, f"the default run's kernels are in the kernel cache ({seconds:.1f} s)")
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     from taichi_chaff.ops.sweep import MembersFailed, sweep
 
@@ -511,7 +522,8 @@ def _main(argv: list[str] | None) -> int:
         return EXIT_BAD_INPUT
     commands = {"run": _cmd_run, "render": _cmd_render, "validate": _cmd_validate,
                 "sweep": _cmd_sweep, "predict": _cmd_predict, "calibrate": _cmd_calibrate,
-                "compare": _cmd_compare, "bench": _cmd_bench, "scenarios": _cmd_scenarios}
+                "compare": _cmd_compare, "bench": _cmd_bench, "scenarios": _cmd_scenarios,
+                "warmup": _cmd_warmup}
     try:
         return commands[args.command](args)
     except UserError as exc:

@@ -271,3 +271,33 @@ def test_quasi_steady_plate_model_matches_oracle(ti_arch, model, interference):
         change = max(max_rel_err(full.vel - st.vel, got.vel - st.vel),
                      max_rel_err(full.omega - st.omega, got.omega - st.omega))
         assert change > 1e-4, name
+
+
+def test_one_compiled_step_follows_each_scenarios_terms():
+    """The kernels read the terms at run time (physics/terms.py): one field set and its
+    compiled step run the paper model, then the plate model with Euler's equations, a
+    ground and no damping, then the paper model again, each as the oracle does, and the
+    later scenarios compile no variant of the step."""
+    st = subset(random_state(N, seed=7, wind=WIND), COMPARABLE)
+    n = len(COMPARABLE)
+    paper = oracle_scenario(n, "scalar_j", "physical")
+    other = oracle_scenario(n, "euler", "reversed", "aero.model=quasi_steady", "ground.enabled=true",
+                            "ground.height_m=-50.0", "aero.damping=none")
+    variants, states = [], []
+    fields = None
+    for sc in (paper, other, paper):
+        sim = Simulation(sc, state=st)
+        assert fields is None or sim.fields is fields  # the pooled set, with its kernels
+        fields = sim.fields
+        sim.advance(20)
+        ref = st
+        oracle = ReferenceStep(sc)
+        for _ in range(20):
+            ref = oracle.step(ref)
+        assert_close(sim.state(), ref, st, 1e-5)
+        states.append(sim.state())
+        variants.append(len(fields.step._primal.compiled_kernels))
+        sim.close()
+    assert variants[0] == variants[1] == variants[2]
+    assert max_rel_err(states[1].omega - st.omega, states[0].omega - st.omega) > 1e-3
+    assert np.array_equal(states[0].pos, states[2].pos)

@@ -41,9 +41,10 @@ def table_bytes(sc: Scenario) -> int:
     from taichi_chaff.physics.aero import scenario_table
     from taichi_chaff.physics.solver import damping_rates
 
-    # ChaffFields.coef: 3 floats per node of the device table; .damp: 2 per rate-table node
+    # ChaffFields.coef: 3 floats per node of the device table; .damp, .stream_damp: 2 per
+    # node of the rate tables
     nodes = math.prod(scenario_table(sc.aero).device_table().values.shape[:3])
-    rows = math.prod(damping_rates(sc).shape[:2])
+    rows = sum(math.prod(t.shape[:2]) for t in damping_rates(sc))
     return (3 * nodes + 2 * rows) * float_bytes(sc.numerics.precision)
 
 

@@ -113,7 +113,11 @@ def damping_moment(table: np.ndarray, wx, wz):
     return -w2 * np.sign(wx) * dx, -w2 * np.sign(wz) * dz
 
 
-def rate_table(a: float, b: float, n: int = 257) -> np.ndarray:
+STILL_NODES = 257  # nodes of ``rate_table``'s u
+STREAM_NODES = (129, 33)  # of ``stream_rate_table``'s (u, xi)
+
+
+def rate_table(a: float, b: float, n: int = STILL_NODES) -> np.ndarray:
     """Array (n, 2) of E_x, E_z on u = linspace(0, 1, n), in the linear form
 
         M_x = -c rho W E_x wx,    M_z = -c rho W E_z wz,
@@ -140,7 +144,8 @@ def rate_parameter(wx, wz):
     return np.abs(wz) / np.where(s > 0, s, 1.0)
 
 
-def stream_rate_table(a: float, b: float, n: int = 129, n_xi: int = 33) -> np.ndarray:
+def stream_rate_table(a: float, b: float, n: int = STREAM_NODES[0],
+                      n_xi: int = STREAM_NODES[1]) -> np.ndarray:
     """Array (n, n_xi, 2) of E_x, E_z with the free stream's normal component vn, in the
     linear form
 

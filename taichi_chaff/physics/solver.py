@@ -1,8 +1,8 @@
 """Host driver of the Taichi step: builds the fields and the per-step parameters.
 
 Stages of a step (docs/architecture.md, "The step"): when due, the interference factors
-of sec. 3.2 (which write ``fields.ax`` and ``fields.ay``), then the dynamics kernel; a
-refresh and the step after it are one kernel launch.
+of sec. 3.2 (a kernel that writes ``fields.ax`` and ``fields.ay``), then the dynamics
+kernel, which reads the scenario's terms at run time (physics/terms.py).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from taichi_chaff.kernels.interference import (
 from taichi_chaff.kernels.packets import IN_PACKET
 from taichi_chaff.physics.aero import scenario_table
 from taichi_chaff.physics.atmosphere import isa
-from taichi_chaff.physics.damping import rate_table, stream_rate_table
+from taichi_chaff.physics.damping import STILL_NODES, STREAM_NODES, rate_table, stream_rate_table
 from taichi_chaff.physics.interference import equivalent_radius, reference_area, table_size
 from taichi_chaff.physics.launcher import CloudState, carrier_speed
 from taichi_chaff.physics.packets import PacketLayout, PacketModel, launch
@@ -49,13 +49,15 @@ def added_mass(rho: float, a: float, b: float) -> tuple[float, float]:
     return 8.0 / 3.0 * rho * r**3, 16.0 / 45.0 * rho * r**5
 
 
-def damping_rates(sc: Scenario) -> np.ndarray:
-    """The strip damping's E table of the scenario's model: (u, 1, 2) in still air (eq. 19),
-    (u, xi, 2) in the free stream with the quasi-steady plate model."""
+def damping_rates(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The strip damping's E tables, (u, 1, 2) in still air (eq. 19) and (u, xi, 2) in the
+    free stream: the model's (the quasi-steady plate model's in the free stream), the other
+    zeros. The kernels read the model's table but hold both, so that one field set serves
+    either model."""
     a, b = sc.chaff.side_a_m, sc.chaff.side_b_m
     if sc.aero.model == "quasi_steady":
-        return stream_rate_table(a, b)
-    return rate_table(a, b)[:, None, :]
+        return np.zeros((STILL_NODES, 1, 2)), stream_rate_table(a, b)
+    return rate_table(a, b)[:, None, :], np.zeros((*STREAM_NODES, 2))
 
 
 def model_inertia(sc: Scenario, rho: float) -> np.ndarray:
@@ -84,14 +86,15 @@ class Simulation:
         self.arch = rt.arch
         self.np_dtype = rt.np_float
         table = scenario_table(sc.aero).device_table()
-        damp = damping_rates(sc)
+        damp, stream_damp = damping_rates(sc)
         self.terms = Terms.of(sc)
         interference = self.terms.interference
         self.n = n = sc.chaff.count
         grid_size = table_size(sc.interference, n) if interference else None
         cap = capacity(n)
         grid_cap = max(grid_size, 2 * cap) if interference else None
-        key = (cap, table.values.shape[:3], damp.shape[:2], grid_cap, self.terms.packets)
+        key = (cap, table.values.shape[:3], damp.shape[:2], stream_damp.shape[:2], grid_cap,
+               self.terms.packets)
         self.fields, self.grid, self.wakes = rt.lend(self, key, lambda: self._make_fields(key))
         if interference:
             self.grid.resize(n, grid_size)
@@ -99,6 +102,7 @@ class Simulation:
         self.fields.ay.fill(1.0)
         self.fields.coef.from_numpy(table.values.astype(self.np_dtype))
         self.fields.damp.from_numpy(damp.astype(self.np_dtype))
+        self.fields.stream_damp.from_numpy(stream_damp.astype(self.np_dtype))
         self.time = 0.0
         self.steps = 0
         self.wake = WakeModel.of(sc, carrier_speed(sc)) if self.terms.wake else None
@@ -111,7 +115,7 @@ class Simulation:
         plate = self.terms.plate
         m_a = added_mass(atm.density_kg_m3, sc.chaff.side_a_m, sc.chaff.side_b_m)[0]
         self.fields.params[None] = self.fields.Params(
-            n=n, dt=sc.time.dt_s, nsub=sc.rotation.substeps, rho=atm.density_kg_m3,
+            **self.terms.switches(), n=n, dt=sc.time.dt_s, nsub=sc.rotation.substeps, rho=atm.density_kg_m3,
             sound=atm.sound_speed_m_s, wind=vec3(sc.atmosphere.wind_m_s),
             gravity=vec3(0.0, -G0, 0.0), mass=m, side_a=sc.chaff.side_a_m,
             side_b=sc.chaff.side_b_m,
@@ -137,12 +141,13 @@ class Simulation:
         if interference:
             self._set_interference()
         f = self.fields.pos.snode.ptr  # Taichi's cache keys hold the fields' ids
-        self.first = rt.first_launch("step", (key, self.terms, self.wake_args[1:], f.id,
-                                              f.get_snode_tree_id()))
+        ids = (key, f.id, f.get_snode_tree_id())
+        self.first = rt.first_launch("step", (*ids, self.terms.adaptive))
+        self.first_refresh = rt.first_launch("refresh", (*ids, self.wake_args[1:])) if interference else None
 
     def _make_fields(self, key):
-        cap, coef_shape, damp_shape, grid_cap, packets = key
-        fields = ChaffFields(self.rt, cap, coef_shape, damp_shape, packets)
+        cap, coef_shape, damp_shape, stream_damp_shape, grid_cap, packets = key
+        fields = ChaffFields(self.rt, cap, coef_shape, damp_shape, stream_damp_shape, packets)
         if not grid_cap:
             return fields, None, None
         grid = HashGrid(cap, grid_cap, self.rt.float, capacity=cap, table_capacity=grid_cap)
@@ -205,11 +210,8 @@ class Simulation:
     def refresh(self) -> None:
         """Refresh the interference factors now, from the current state."""
         if self.interference:
-            with self.first.launch("refresh"):
+            with self.first_refresh.launch("refresh"):
                 self.wakes.refresh(*self.wake_args)
-
-    def _refresh_step(self, k: int) -> None:
-        self.wakes.refresh_step(*self.wake_args, k, self.terms)
 
     def set_state(self, st: CloudState, layout: PacketLayout | None = None) -> None:
         """Load a cloud state; with packets, in the packets of ``layout`` (None: every
@@ -276,11 +278,9 @@ class Simulation:
             if self.wake is not None:
                 self.fields.clock[None] = self.steps * self.scenario.time.dt_s
             if refresh:
-                with self.first.launch("refresh_step"):
-                    self._refresh_step(k)
-            else:
-                with self.first.launch("step"):
-                    self.fields.step(k, self.terms)
+                self.refresh()
+            with self.first.launch("step"):
+                self.fields.step(k, self.terms.adaptive)
             done += k
             self.steps += k
         self.time = self.steps * self.scenario.time.dt_s

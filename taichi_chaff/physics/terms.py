@@ -1,22 +1,27 @@
 """The physics terms of a step, as one set of switches derived from the scenario.
 
-The Taichi step (``kernels/dynamics.py``, ``kernels/interference.py``) takes a
-:class:`Terms` as one compile-time argument and the NumPy oracle
-(``physics/reference.py``) reads the same object, so a new term is one field here, one
-schema section, one kernel function and one oracle function (docs/architecture.md,
-"Where new work goes").
+The Taichi step (``kernels/dynamics.py``, ``kernels/interference.py``) reads the
+switches at run time, from its parameters (``Terms.switches``), so that every set of
+terms runs the same compiled kernels; the NumPy oracle (``physics/reference.py``) reads
+the same object. A new term is one field here, one schema section, one kernel function
+and one oracle function (docs/architecture.md, "Where new work goes").
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from taichi_chaff.scenario.schema import Scenario
+
+# Not read at run time: the driver launches the interference stage or not, packets change
+# the field set (kernels.dynamics.ChaffFields, its ``packets``), and ``adaptive`` is the
+# step kernels' compile-time argument (its loop over the steps is the kernel's bulk)
+NOT_SWITCHES = ("interference", "packets", "adaptive")
 
 
 @dataclass(frozen=True)
 class Terms:
-    """Which terms the step evaluates (hashable: Taichi compiles one variant per value)."""
+    """Which terms the step evaluates."""
 
     aero: bool  # aerodynamic force and lift moment (sec. 2)
     damping: bool  # the strip damping moment (eq. 19)
@@ -38,3 +43,9 @@ class Terms:
                    interference=aero and sc.interference.enabled,
                    wake=aero and sc.carrier.wake.enabled,
                    packets=aero and sc.packets.enabled)
+
+    def switches(self) -> dict[str, int]:
+        """The switches the step kernels read at run time: ``<term>_on`` = 0 or 1, members of
+        their parameters (``kernels.dynamics.ChaffFields.params``)."""
+        return {f"{f.name}_on": int(getattr(self, f.name)) for f in fields(self)
+                if f.name not in NOT_SWITCHES}
