@@ -8,6 +8,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from taichi_chaff.runtime import MARKER, NOTICE
 
 # A step that holds Python's lock for its whole length, as a kernel launch does
@@ -39,15 +41,16 @@ TINY = ["--set", "chaff.count=8", "--set", "aero.enabled=false", "--set", "time.
         "--set", "cameras=[]"]
 
 
-def _run(tmp_path, name, *extra, cache):
+def _run(tmp_path, name, *extra, cache, sets=()):
     env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(cache), "TAICHI_CHAFF_HEARTBEAT_S": "0.3"}
     return subprocess.run([sys.executable, "-m", "taichi_chaff", *extra, "run", "-o", str(tmp_path / name),
-                           *TINY], capture_output=True, text=True, timeout=300, env=env)
+                           *TINY, *sets], capture_output=True, text=True, timeout=300, env=env)
 
 
 def test_compile_notice_only_when_kernels_compile(tmp_path):
     """The notice comes first on stderr when the kernels compile (an empty cache), never
-    with -q, and not once the marker beside Taichi's cache records them."""
+    with -q, and not once the marker beside Taichi's cache records them, whatever the
+    physics terms (read at run time: the same kernels)."""
     cache = tmp_path / "cache"
     notice = NOTICE.split("(")[0]
     quiet = _run(tmp_path, "q", "-q", cache=tmp_path / "quiet")
@@ -62,3 +65,26 @@ def test_compile_notice_only_when_kernels_compile(tmp_path):
     assert len(beats) >= 2 and len(beats) == len(lines) - 1, first.stderr
     again = _run(tmp_path, "b", cache=cache)
     assert again.returncode == 0 and notice not in again.stderr, again.stderr
+    other = _run(tmp_path, "c", cache=cache, sets=["--set", "aero.enabled=true", "--set",
+                                                   "interference.enabled=false", "--set",
+                                                   "aero.preset=physical", "--set", "ground.enabled=false"])
+    assert other.returncode == 0 and notice not in other.stderr, other.stderr
+
+
+@pytest.mark.slow
+def test_warmup_compiles_what_the_default_run_needs(tmp_path):
+    """``taichi-chaff warmup`` ends with exit 0 and its seconds on stdout; then a default run
+    with its cameras, at another count and with another preset, compiles nothing on that
+    cache: no notice (minutes: it compiles from an empty cache)."""
+    env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path / "cache")}
+    warm = subprocess.run([sys.executable, "-m", "taichi_chaff", "warmup"], capture_output=True,
+                          text=True, timeout=1200, env=env)
+    assert warm.returncode == 0, warm.stderr
+    assert re.search(r"kernel cache \(\d+\.\d s\)$", warm.stdout.strip()), warm.stdout
+    run = subprocess.run([sys.executable, "-m", "taichi_chaff", "run", "-o", str(tmp_path / "run"),
+                          "--no-progress", "--set", "chaff.count=40", "--set", "time.duration_s=0.02",
+                          "--set", "aero.preset=physical"], capture_output=True, text=True, timeout=600,
+                         env=env)
+    assert run.returncode == 0, run.stderr
+    assert NOTICE.split("(")[0] not in run.stderr, run.stderr
+    assert list((tmp_path / "run" / "frames").iterdir())  # the cameras rendered

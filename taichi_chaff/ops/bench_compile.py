@@ -23,21 +23,24 @@ from pathlib import Path
 SHORT = ["--set", "time.duration_s=0.2", "--set", "cameras=[]"]
 COUNT_1200, COUNT_1E4 = ["--set", "chaff.count=1200"], ["--set", "chaff.count=10000"]
 PHYSICAL = ["--set", "aero.preset=physical"]
+ALONE = ["--set", "interference.enabled=false"]
 # Series of runs, each series on an empty cache: (name, run arguments)
 PLAN = {
     "default": [("default_cold", []), ("default_warm", [])],
     "short": [("short_1000", SHORT), ("count_1200_new", SHORT + COUNT_1200),
               ("count_1200_warm", SHORT + COUNT_1200), ("count_1e4_new", SHORT + COUNT_1E4),
               ("count_1e4_warm", SHORT + COUNT_1E4), ("physical_new", SHORT + PHYSICAL),
-              ("physical_warm", SHORT + PHYSICAL)],
+              ("physical_warm", SHORT + PHYSICAL), ("alone_new", SHORT + ALONE),
+              ("alone_warm", SHORT + ALONE)],
 }
 RATIOS = {"default": ("default_cold", "default_warm"), "count_1200": ("count_1200_new", "count_1200_warm"),
-          "count_1e4": ("count_1e4_new", "count_1e4_warm"), "physical": ("physical_new", "physical_warm")}
+          "count_1e4": ("count_1e4_new", "count_1e4_warm"), "physical": ("physical_new", "physical_warm"),
+          "alone": ("alone_new", "alone_warm")}
 NOTE = ("default_*: the default run (2 s, with its cameras); every other run 0.2 s without cameras "
-        "(--set time.duration_s=0.2 --set cameras=[]), after the runs above it in its series, on "
-        "the same cache. variants: kernel variants built (compiled, or loaded from the cache); "
-        "cache_files_added: those compiled anew; first_launch_s: seconds of each variant's first "
-        "launch (its compilation or loading, and one launch's work), by kernel.")
+        "(--set time.duration_s=0.2 --set cameras=[]; alone_*: without interference), after the runs "
+        "above it in its series, on the same cache. variants: kernel variants built (compiled, or "
+        "loaded from the cache); cache_files_added: those compiled anew; first_launch_s: seconds of "
+        "each variant's first launch (its compilation or loading, and one launch's work), by kernel.")
 
 
 def timed_run(cache: Path, args: list[str], arch: str, threads: int | None) -> dict:
