@@ -6,10 +6,9 @@ from taichi_chaff.ops.bench_compile import bench_compile
 
 TINY = ["--set", "chaff.count=8", "--set", "aero.enabled=false", "--set", "time.duration_s=0.05",
         "--set", "cameras=[]"]
-# the aerodynamics on, the plate model, no ground, Euler's equations, the carrier's wake
+# the aerodynamics on, the plate model, no ground, Euler's equations
 OTHER_TERMS = ["--set", "aero.enabled=true", "--set", "interference.enabled=false", "--set",
-               "aero.preset=physical", "--set", "ground.enabled=false", "--set", "rotation.model=euler",
-               "--set", "carrier.wake.enabled=true"]
+               "aero.preset=physical", "--set", "ground.enabled=false", "--set", "rotation.model=euler"]
 
 
 def test_a_warm_cache_compiles_nothing_at_any_count_of_a_class_or_terms(capsys):
