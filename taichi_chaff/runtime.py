@@ -200,11 +200,12 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None) 
         _current = None
         ti.reset()
     # IEEE arithmetic as written (no fast-math reassociation or contraction: the results do not
-    # depend on how the code branches, or on the next option), and without Taichi's CFG pass,
-    # which took most of the compile time for no measurable speed (docs/performance.md,
-    # "Compilation")
+    # depend on how the code branches, or on the next options), and without Taichi's CFG pass
+    # and its advanced optimisations, which took most of the compile time for no measurable
+    # speed: LLVM optimises the code after them (docs/performance.md, "Compilation")
     kwargs = dict(default_fp=ti.f64 if precision == "f64" else ti.f32,
-                  log_level=ti.ERROR, offline_cache=True, fast_math=False, cfg_optimization=False)
+                  log_level=ti.ERROR, offline_cache=True, fast_math=False, cfg_optimization=False,
+                  advanced_optimization=False)
     if ARCHS[arch] is not None:
         kwargs["arch"] = ARCHS[arch]
     if threads:
