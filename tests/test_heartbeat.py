@@ -75,7 +75,7 @@ def test_compile_notice_only_when_kernels_compile(tmp_path):
 def test_warmup_compiles_what_the_default_run_needs(tmp_path):
     """``taichi-chaff warmup`` ends with exit 0 and its seconds on stdout; then a default run
     with its cameras, at another count and with another preset, compiles nothing on that
-    cache: no notice (minutes: it compiles from an empty cache)."""
+    cache: no notice, the renderer's kernels included (it compiles from an empty cache)."""
     env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path / "cache")}
     warm = subprocess.run([sys.executable, "-m", "taichi_chaff", "warmup"], capture_output=True,
                           text=True, timeout=1200, env=env)
@@ -83,8 +83,8 @@ def test_warmup_compiles_what_the_default_run_needs(tmp_path):
     assert re.search(r"kernel cache \(\d+\.\d s\)$", warm.stdout.strip()), warm.stdout
     run = subprocess.run([sys.executable, "-m", "taichi_chaff", "run", "-o", str(tmp_path / "run"),
                           "--no-progress", "--set", "chaff.count=40", "--set", "time.duration_s=0.02",
-                          "--set", "aero.preset=physical"], capture_output=True, text=True, timeout=600,
-                         env=env)
+                          "--set", "time.output_interval_s=0.01", "--set", "aero.preset=physical"],
+                         capture_output=True, text=True, timeout=600, env=env)
     assert run.returncode == 0, run.stderr
     assert NOTICE.split("(")[0] not in run.stderr, run.stderr
     assert list((tmp_path / "run" / "frames").iterdir())  # the cameras rendered
