@@ -97,10 +97,10 @@ def overlap_area(d, nv, nd_k, radius, a_j, w_j):
 @ti.data_oriented
 class InterferenceStage:
     """The interference factors of the chaffs of ``chaff`` (kernels.dynamics.ChaffFields),
-    found on ``grid`` (cell = cutoff) by one kernel (``refresh``), which does not depend on
-    the physics terms, so that a new set of terms compiles only the step. The parameters
-    are a 0-d struct field written once (``params``): an argument is packed anew at every
-    launch (docs/performance.md, "Kernel launches")."""
+    found on ``grid`` (cell = cutoff), alone (``refresh``) or with the step after them in
+    one launch (``refresh_step``). The parameters are a 0-d struct field written once
+    (``params``): an argument is packed anew at every launch (docs/performance.md,
+    "Kernel launches")."""
 
     def __init__(self, rt, chaff, grid):
         self.chaff, self.grid = chaff, grid
@@ -377,3 +377,13 @@ class InterferenceStage:
         self.grid.fill(self.chaff.pos, inv_cell)
         self.sort_chaffs()
         self.factors(inv_cell, branch, combine)
+
+    @ti.kernel
+    def refresh_step(self, inv_cell: float, branch: ti.template(), combine: ti.template(),
+                     nsteps: ti.i32, adaptive: ti.template()):
+        """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
+        self.pick_layout()
+        self.grid.fill(self.chaff.pos, inv_cell)
+        self.sort_chaffs()
+        self.factors(inv_cell, branch, combine)
+        self.chaff.advance_all(nsteps, adaptive)

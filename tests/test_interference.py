@@ -460,13 +460,13 @@ def test_refresh_schedule_every_step_then_every_k(sims):
     sim.set_state(random_cloud(17))
     sim.steps = 0
     seen = []
-    refresh = sim.refresh
-    sim.refresh = lambda: (seen.append(sim.steps), refresh())
+    fused = sim._refresh_step
+    sim._refresh_step = lambda k: (seen.append(sim.steps), fused(k))
     try:
         sim.advance(60)
         sim.advance(40)  # across calls, the schedule goes on
     finally:
-        sim.refresh = refresh
+        sim._refresh_step = fused
     assert seen == list(range(20)) + list(range(24, 100, 8))
 
 

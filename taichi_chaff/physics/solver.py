@@ -1,8 +1,9 @@
 """Host driver of the Taichi step: builds the fields and the per-step parameters.
 
 Stages of a step (docs/architecture.md, "The step"): when due, the interference factors
-of sec. 3.2 (a kernel that writes ``fields.ax`` and ``fields.ay``), then the dynamics
-kernel, which reads the scenario's terms at run time (physics/terms.py).
+of sec. 3.2 (which write ``fields.ax`` and ``fields.ay``), then the dynamics, which reads
+the scenario's terms at run time (physics/terms.py); a refresh and the step after it are
+one kernel launch.
 """
 
 from __future__ import annotations
@@ -213,6 +214,9 @@ class Simulation:
             with self.first_refresh.launch("refresh"):
                 self.wakes.refresh(*self.wake_args)
 
+    def _refresh_step(self, k: int) -> None:
+        self.wakes.refresh_step(*self.wake_args, k, self.terms.adaptive)
+
     def set_state(self, st: CloudState, layout: PacketLayout | None = None) -> None:
         """Load a cloud state; with packets, in the packets of ``layout`` (None: every
         foil flies free)."""
@@ -278,9 +282,11 @@ class Simulation:
             if self.wake is not None:
                 self.fields.clock[None] = self.steps * self.scenario.time.dt_s
             if refresh:
-                self.refresh()
-            with self.first.launch("step"):
-                self.fields.step(k, self.terms.adaptive)
+                with self.first_refresh.launch("refresh_step"):
+                    self._refresh_step(k)
+            else:
+                with self.first.launch("step"):
+                    self.fields.step(k, self.terms.adaptive)
             done += k
             self.steps += k
         self.time = self.steps * self.scenario.time.dt_s
