@@ -142,9 +142,8 @@ class Simulation:
         if interference:
             self._set_interference()
         f = self.fields.pos.snode.ptr  # Taichi's cache keys hold the fields' ids
-        ids = (key, f.id, f.get_snode_tree_id())
-        self.first = rt.first_launch("step", (*ids, self.terms.adaptive))
-        self.first_refresh = rt.first_launch("refresh", (*ids, self.wake_args[1:])) if interference else None
+        self.first = rt.first_launch("step", (key, self.terms.adaptive, self.wake_args[1:], f.id,
+                                              f.get_snode_tree_id()))
 
     def _make_fields(self, key):
         cap, coef_shape, damp_shape, stream_damp_shape, grid_cap, packets = key
@@ -211,7 +210,7 @@ class Simulation:
     def refresh(self) -> None:
         """Refresh the interference factors now, from the current state."""
         if self.interference:
-            with self.first_refresh.launch("refresh"):
+            with self.first.launch("refresh"):
                 self.wakes.refresh(*self.wake_args)
 
     def _refresh_step(self, k: int) -> None:
@@ -282,7 +281,7 @@ class Simulation:
             if self.wake is not None:
                 self.fields.clock[None] = self.steps * self.scenario.time.dt_s
             if refresh:
-                with self.first_refresh.launch("refresh_step"):
+                with self.first.launch("refresh_step"):
                     self._refresh_step(k)
             else:
                 with self.first.launch("step"):
