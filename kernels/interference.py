@@ -380,10 +380,10 @@ class InterferenceStage:
 
     @ti.kernel
     def refresh_step(self, inv_cell: float, branch: ti.template(), combine: ti.template(),
-                     nsteps: ti.i32, terms: ti.template()):
+                     nsteps: ti.i32, adaptive: ti.template()):
         """``refresh``, then the step of kernels.dynamics over nsteps dt: one launch."""
         self.pick_layout()
         self.grid.fill(self.chaff.pos, inv_cell)
         self.sort_chaffs()
         self.factors(inv_cell, branch, combine)
-        self.chaff.advance_all(nsteps, terms)
+        self.chaff.advance_all(nsteps, adaptive)

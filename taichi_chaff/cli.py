@@ -1,5 +1,5 @@
 """Command line: ``taichi-chaff run | render | validate | bench | sweep | predict | calibrate |
-compare | scenarios`` (also ``python -m taichi_chaff``); the parser and its options are
+compare | scenarios | warmup`` (also ``python -m taichi_chaff``); the parser and its options are
 declared in ``cli_options``.
 
 Every bad input (a ``UserError``) ends with one line on stderr and exit code 2,
@@ -134,6 +134,14 @@ def _bench(args) -> int:
     return 0
 
 
+def _cmd_warmup(args) -> int:
+    from taichi_chaff.driver.warmup import warmup
+
+    seconds = warmup(arch=args.arch, threads=args.threads)
+    _note(args, f"the default run's kernels are in the kernel cache ({seconds:.1f} s)")
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     from taichi_chaff.ensembles.sweep import MembersFailed, sweep
 
@@ -251,7 +259,8 @@ def _main(argv: list[str] | None) -> int:
     os.environ[NOTES_ENV] = "0" if args.quiet else "1"
     commands = {"run": _cmd_run, "render": _cmd_render, "validate": _cmd_validate,
                 "sweep": _cmd_sweep, "predict": _cmd_predict, "calibrate": _cmd_calibrate,
-                "compare": _cmd_compare, "bench": _cmd_bench, "scenarios": _cmd_scenarios}
+                "compare": _cmd_compare, "bench": _cmd_bench, "scenarios": _cmd_scenarios,
+                "warmup": _cmd_warmup}
     try:
         return commands[args.command](args)
     except UserError as exc:

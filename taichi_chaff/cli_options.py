@@ -328,6 +328,10 @@ COMMANDS = {
     "scenarios": (None, (
         "list the shipped scenarios: name and description",
         "taichi-chaff scenarios", "taichi-chaff run aircraft_0p8ma")),
+    "warmup": (_common, (
+        "compile the default run's kernels into the kernel cache, once per machine, so that "
+        "the first run starts at once",
+        "taichi-chaff warmup")),
 }
 
 
