@@ -8,8 +8,6 @@ import re
 import subprocess
 import sys
 
-import pytest
-
 from taichi_chaff.runtime import MARKER, NOTICE
 
 # A step that holds Python's lock for its whole length, as a kernel launch does
@@ -71,7 +69,6 @@ def test_compile_notice_only_when_kernels_compile(tmp_path):
     assert other.returncode == 0 and notice not in other.stderr, other.stderr
 
 
-@pytest.mark.slow
 def test_warmup_compiles_what_the_default_run_needs(tmp_path):
     """``taichi-chaff warmup`` ends with exit 0 and its seconds on stdout; then a default run
     with its cameras, at another count and with another preset, compiles nothing on that
