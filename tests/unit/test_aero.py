@@ -1,5 +1,4 @@
-"""Coefficient table: default construction against the paper's Table 1, schema
-validation, resampling and file round trip."""
+"""Host-side tests of the subject of tests/integration/test_aero.py."""
 
 import math
 from importlib.resources import files

@@ -1,6 +1,4 @@
-"""The public Python API: docs/api.md's examples run; a run directory opened with
-``open_run`` is the result the run returned; tables and figures; ``help`` lists the
-public names only; the functions are quiet."""
+"""Host-side tests of the subject of tests/integration/test_api.py."""
 
 from __future__ import annotations
 

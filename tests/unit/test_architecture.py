@@ -1,5 +1,4 @@
-"""The stages import one way (docs/architecture.md), with no cycle and no module reload;
-matplotlib is imported by the first figure, in one place."""
+"""Host-side tests of the subject of tests/integration/test_architecture.py."""
 
 from __future__ import annotations
 

@@ -1,9 +1,4 @@
-"""Command line ``taichi-chaff run``: a short run's directory, and every bad input
-answered with one line on stderr, exit code 2, no traceback and nothing written.
-
-Each listed case runs ``python -m taichi_chaff.cli`` in its own empty directory
-(side by side, in a module fixture whose results the tests read); further cases
-call ``cli.main`` in this process, where only the interpreter start differs."""
+"""Host-side tests of the subject of tests/integration/test_cli.py."""
 
 import argparse
 import importlib

@@ -1,6 +1,4 @@
-"""Command-line conventions: help with defaults and examples, shipped scenarios by name,
-``python -m taichi_chaff``, ``--quiet``, bench options honoured, and the git commit of
-an installed copy."""
+"""Host-side tests of the subject of tests/integration/test_conventions.py."""
 
 import argparse
 import json

@@ -1,5 +1,4 @@
-"""One source of defaults: a dict scenario and ``--set`` both overlay the embedded sled
-scenario, and ``run --print-config`` prints the resolved scenario with every default."""
+"""Host-side tests of the subject of tests/integration/test_defaults.py."""
 
 import copy
 

@@ -1,6 +1,4 @@
-"""Errors: bad input is a ``UserError`` (one line, exit 2), anything else a bug
-(traceback, a request to report it, exit 1); the up-front memory and disk check
-counts the bytes of the real fields."""
+"""Host-side tests of the subject of tests/integration/test_errors.py."""
 
 import importlib
 import sys

@@ -1,6 +1,4 @@
-"""compare held to footage it did not draw (``footage_gen``: NumPy and OpenCV only): a
-carrier slower than the cloud's front at first that then passes it and leaves the cloud
-behind, in 16-bit PNG, FFV1 and 8-bit forms."""
+"""Host-side tests of the subject of tests/integration/test_footage_independent.py."""
 
 from __future__ import annotations
 

@@ -1,14 +1,4 @@
-"""Uniform hash grid of the neighbour search (``taichi_chaff.kernels.grid``).
-
-Every neighbour set is checked against an O(N^2) NumPy brute force. Besides the
-grid's own ``count_neighbours``, a neighbour-list kernel written here from the
-grid's public pieces (``cell_of``, ``hash``, ``start``, ``entries``, ``cell``)
-shows that the query pattern (the cells around the point's cell, 2 run_cells + 1
-along the run axis and 3 across it, each hashed, entries kept when their stored cell
-is the queried cell) gives the exact sets.
-
-All tests share one point count so that the kernels compile once per grid; each
-point set is built to have exactly N points."""
+"""Host-side tests of the subject of tests/integration/test_grid.py."""
 
 import pytest
 

@@ -1,6 +1,4 @@
-"""Radiant intensity of the cloud and the detector presets (docs/rendering.md, "Radiant
-intensity", "Detector presets"): single foils against the grey-body formula, a cloud as
-the sum of its foils, counts back to intensity, the run's intensity files, the presets."""
+"""Host-side tests of the subject of tests/integration/test_intensity.py."""
 
 from __future__ import annotations
 

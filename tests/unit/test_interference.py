@@ -1,21 +1,4 @@
-"""Aerodynamic interference of sec. 3.2 (eqs. 33-41): NumPy oracle and Taichi stage.
-
-Hand vectors (paper Tables 2 and 3) are derived in the comments below from the
-equations, for two parallel chaffs whose centre line runs 30 deg below the
-horizontal, the lower one (k) in front of the upper one (j). With everything in
-the x-y plane, the flight direction nv, both normals and the offset d lie in that
-plane, so:
-
-* the axis nd x nv of eq. (34) is along z while the unit n from the flight line to
-  k lies in the plane: cos(phi) = 0 and R_j = R |nd_j . nv| (likewise R_k);
-* t = nv x d is along z and nd_k . t = 0: lambda = 1 (eq. 38);
-* with u = (R - l'')/R, eq. (37) reads s / (pi R^2) = (2/pi) (acos u - u sqrt(1 - u^2)),
-  and s = pi R^2 when u <= 0 (l'' >= R).
-
-Kernel tests share one chaff count so that each (branch, combine, table) variant of
-the interference kernel compiles once; small configurations are padded with
-grounded chaffs parked far away (grounded chaffs neither feel nor cause
-interference)."""
+"""Host-side tests of the subject of tests/integration/test_interference.py."""
 
 import math
 

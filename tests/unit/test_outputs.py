@@ -1,8 +1,4 @@
-"""Output locations: every command that writes checks where it writes before any work.
-
-A new or empty directory is accepted; an existing file, a path under a file, a folder
-that cannot be written or a non-empty directory is one line on stderr, exit code 2,
-nothing created and no work done. Default run directories are claimed atomically."""
+"""Host-side tests of the subject of tests/integration/test_outputs.py."""
 
 from __future__ import annotations
 

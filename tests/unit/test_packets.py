@@ -1,11 +1,4 @@
-"""Launch packets (``packets``; docs/model.md, "Packets").
-
-The shedding time against its derivation (a foil under the face's suction moves the
-release distance: quadrature of the motion, 1e-9); the packet step against the NumPy
-oracle (rtol 1e-5 of the magnitudes, as tests/test_oracle.py); a packet shedding in a
-wind and falling in still air against the packet's ODE with a continuous foil count
-(solve_ivp, rtol 1e-9: the count within 1 foil, the velocity within 0.2 %); the release
-(a shed foil starts in its leader's state at the face it left); and the foil count kept."""
+"""Host-side tests of the subject of tests/integration/test_packets.py."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,4 @@
-"""``validate --parts`` (validation/parts.py): one foil's relaxation against Lin, Letchford &
-Holmes's law within the stated factor (LIN_FACTOR), the law's own distances, and the
-command's flags."""
+"""Host-side tests of the subject of tests/integration/test_parts.py."""
 
 import numpy as np
 import pytest

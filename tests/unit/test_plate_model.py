@@ -1,10 +1,4 @@
-"""The quasi-steady plate model's terms against their closed forms (docs/model.md, "The
-quasi-steady plate model"): added mass from rest, von Karman's spin-down of a disk-like
-plate, the rotational lift's size and direction, the damping's free-stream limit.
-
-The kernel is checked against the NumPy oracle in test_oracle.py; here the Taichi runs
-(or the oracle's load, where a single term is isolated) are held to formulas written
-from the sources, not from the code."""
+"""Host-side tests of the subject of tests/integration/test_plate_model.py."""
 
 import numpy as np
 import pytest

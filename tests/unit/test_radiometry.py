@@ -1,4 +1,4 @@
-"""Radiometric stages one at a time: Planck in-band, burn, atmosphere, optics, detector."""
+"""Host-side tests of the subject of tests/integration/test_radiometry.py."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Thermal-imager renderer: radiometric sums, geometry, determinism, errors, run I/O."""
+"""Host-side tests of the subject of tests/integration/test_render.py."""
 
 from __future__ import annotations
 

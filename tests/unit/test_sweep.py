@@ -1,6 +1,4 @@
-"""Sweeps: member seeds from (master, index); serial == LocalCluster; resume; a member
-that fails is retried once, one that fails twice is named and the others kept; an
-unreachable scheduler and Ctrl-C are one line each."""
+"""Host-side tests of the subject of tests/integration/test_sweep.py."""
 
 import time
 

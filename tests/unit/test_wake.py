@@ -1,12 +1,4 @@
-"""The carrier's far wake (``physics/wake.py``, ``carrier.wake``).
-
-Against the laws it comes from (Pope, Turbulent Flows, 2000, sec. 5.4.4): the momentum
-deficit carries the carrier's drag (quadrature over the cross-section, 1e-6), the
-centre-line deficit decays as s^(-2/3) and the half-width grows as s^(1/3) far behind
-(1 % beyond 200 virtual-origin lengths), the spreading rate (U / u_s) dr_h/ds is S
-(finite differences, 1e-6), and the ground image keeps the air parallel to the ground.
-Then the Taichi step with the wake against the NumPy oracle (as tests/test_oracle.py:
-rtol 1e-5 of the magnitudes) and the interference factors in the wake against brute force."""
+"""Host-side tests of the subject of tests/integration/test_wake.py."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,4 @@
-"""Wasted work is named: a camera that never sees a foil, a cloud all on the ground
-(the run stops there, ``time.stop_when_grounded``), measured data beyond what a run
-can give, a prediction band from too few members."""
+"""Host-side tests of the subject of tests/integration/test_wasted.py."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Calibration recovers a known parameter from synthetic extents."""
+"""Long validation runs of the subject of tests/integration/test_calibrate.py."""
 
 import numpy as np
 import pytest

@@ -1,7 +1,4 @@
-"""`taichi-chaff compare`: extents recovered from degraded synthetic footage (a dense
-cloud, a sparse scatter of point-like foils, 8- and 16-bit videos), the round trip
-through the project's own sled imagers, a run compared with its own rendering, and
-every bad input an exit-2 one-liner."""
+"""Long validation runs of the subject of tests/integration/test_compare.py."""
 
 from __future__ import annotations
 

@@ -1,10 +1,4 @@
-"""Physics of the Taichi model against closed-form results and symmetries.
-
-Free flight without aerodynamics is a parabola and a uniform rotation; a
-broadside plate falls at the terminal speed of its drag coefficient; a plate
-spinning in still air slows as w0 / (1 + k w0 t); the model is mirror-symmetric;
-the triad stays orthonormal; fixed steps converge at second order, adaptive steps at
-the rate of their tolerance, and the extents converge as dt halves."""
+"""Long validation runs of the subject of tests/integration/test_physics.py."""
 
 import numpy as np
 import pytest

@@ -1,10 +1,4 @@
-"""The single-plate suite (``taichi-chaff validate --plates``, docs/plates.md).
-
-Each test holds one comparison to a stated tolerance, with its reason. Where a model
-disagrees with the published experiment, the test asserts what the model does and why it
-must (a stable trim, a moment that does no work over a turn); docs/plates.md shows the
-published value beside it. The steady-flight values are checked against the force
-balance worked here from the coefficient table, not against numbers of the suite's own."""
+"""Long validation runs of the subject of tests/integration/test_plates.py."""
 
 from __future__ import annotations
 

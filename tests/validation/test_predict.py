@@ -1,6 +1,4 @@
-"""Prediction bands: repeatable serially and on a LocalCluster, resumable, calibrated on a
-synthetic truth; the image-based extents against the foils' positions; the first-order
-variance shares of a known model; and bad ``uncertainty:`` entries are one-line errors."""
+"""Long validation runs of the subject of tests/integration/test_predict.py."""
 
 import numpy as np
 import pytest

@@ -1,7 +1,4 @@
-"""Same seed, different CPU thread counts: bit-identical clouds.
-
-Taichi fixes its thread count when it starts, once per process, so each run is a
-separate interpreter; the runs go side by side."""
+"""Long validation runs of the subject of tests/integration/test_reproducibility.py."""
 
 import pytest
 from reproducibility_common import COMMON, assert_identical, run_at_threads
