@@ -30,6 +30,7 @@ from taichi_chaff.progress import Display
 if TYPE_CHECKING:
     from taichi_chaff.render.renderer import Renderer
 
+OUTPUTS = ("compare.csv", "extents.png", "montage.png", "report.md")  # what compare writes
 COLUMNS = ("t", "frame", "x_len", "y_len", "x_span_1_99", "y_span_1_99", "x_c", "y_c", "area_m2", "signal",
            "detections", "level", "intensity_w_sr", "carrier_tracked")
 POS_COLUMNS = ("pos_x_len", "pos_y_len", "pos_x_span_1_99", "pos_y_span_1_99", "pos_foils",
@@ -354,14 +355,22 @@ def compare(footage: str | Path, camera: str | Path, out: str | Path = "compare"
                 tiles.append(_tile(cut.resid, outlines, row["t"]))
             bar.advance()
 
-    out.mkdir(parents=True, exist_ok=True)
+    made = not out.exists()
     names = COLUMNS + (SIM_COLUMNS if run is not None else ())
-    with open_first(out / "compare.csv", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        w.writerows([[r["frame"] if k == "frame" else f"{r[k]:.6g}" for k in names] for r in rows])
-    plot_extents(rows, out / "extents.png", run is not None)
-    cv2.imwrite(str(out / "montage.png"), montage(tiles, run is not None))
-    (out / "report.md").write_text(_report(rows, spec, seg, launch, auto, footage, run_dir),
-                                   encoding="utf-8")
+    claim = open_first(out / "compare.csv", newline="", encoding="utf-8")  # another's: one line
+    try:
+        with claim as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            w.writerows([[r["frame"] if k == "frame" else f"{r[k]:.6g}" for k in names] for r in rows])
+        plot_extents(rows, out / "extents.png", run is not None)
+        cv2.imwrite(str(out / "montage.png"), montage(tiles, run is not None))
+        (out / "report.md").write_text(_report(rows, spec, seg, launch, auto, footage, run_dir),
+                                       encoding="utf-8")
+    except BaseException:  # stopped or failed while writing: no part of a comparison is left
+        for name in OUTPUTS:
+            (out / name).unlink(missing_ok=True)
+        if made:
+            out.rmdir()
+        raise
     return out

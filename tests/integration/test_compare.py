@@ -203,6 +203,22 @@ def test_round_trip_through_the_sled_imagers(tmp_path):
     assert "ncc_density" in (tmp_path / "against" / "compare.csv").read_text().splitlines()[0]
 
 
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, OSError])
+def test_a_stop_while_writing_leaves_no_part_of_the_comparison(footage, tmp_path, monkeypatch, stop):
+    """A stop signal (KeyboardInterrupt) or a failure after compare.csv is written, while
+    the figures are drawn: the output directory, new before, is gone."""
+    import taichi_chaff.footage.compare as cmp_mod
+
+    def fail(*args):
+        assert (tmp_path / "o" / "compare.csv").exists()
+        raise stop
+
+    monkeypatch.setattr(cmp_mod, "plot_extents", fail)
+    with pytest.raises(stop):
+        cmp_mod.compare(footage / "stack.npy", write_camera(tmp_path / "cam.yaml"), out=tmp_path / "o")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cam.yaml"]
+
+
 def test_output_taken_meanwhile_is_one_line_and_leaves_theirs(footage, tmp_path, capsys, monkeypatch):
     """Another process writes the checked -o before this compare does: one line, exit 2,
     and its compare.csv left as it is."""
