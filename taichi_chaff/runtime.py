@@ -42,7 +42,7 @@ ARCHS = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "auto": None}
 _CPU_NAMES = {"x64", "arm64"}
 POOL_SIZE = 8  # idle field sets kept per runtime
 MARKER = "taichi_chaff_kernels.json"  # in Taichi's offline cache directory
-COMPILE_GUESS_S = 30.0  # the first estimate of a compilation, before one was measured here
+COMPILE_GUESS_S = 10.0  # the first estimate of a compilation, before one was measured here (warmup: 10.7 s)
 NOTICE = "compiling kernels for this machine (first run of these settings, about {:.0f} s)..."
 _shown = []  # the notice, once it was given in this process
 
